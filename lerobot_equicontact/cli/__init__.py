@@ -1,0 +1,1 @@
+"""The ``lerobot-equicontact`` command line."""

@@ -1,0 +1,48 @@
+"""``lerobot-equicontact``: the project's own commands, beside LeRobot's ``lerobot-*`` CLIs.
+
+Each subcommand lives in its own module exposing ``register(subparsers)``; the module is imported
+to build the parser, so it must keep heavy imports inside its ``run`` function.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+SUBCOMMAND_MODULES: list[str] = [
+    "lerobot_equicontact.cli.info",
+]
+
+DESCRIPTION = """\
+EquiContact for LeRobot: a localized compliant policy (G-CompACT) anchored on a globally
+estimated reference frame, executed with geometric admittance control (GAC).
+
+LeRobot's own commands also know our types once this package is installed:
+  lerobot-train --policy.type=gcompact ...      lerobot-eval --env.type=equicontact_pih ...
+"""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="lerobot-equicontact",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in SUBCOMMAND_MODULES:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

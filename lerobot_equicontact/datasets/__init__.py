@@ -1,0 +1,1 @@
+"""Dataset schemas, recording and conversion helpers."""

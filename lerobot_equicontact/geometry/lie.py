@@ -1,0 +1,230 @@
+"""SO(3) and SE(3) Lie-group maps: hat/vee, exp/log, inverse, adjoint.
+
+Conventions (the paper's, and pinocchio's ``exp6``/``log6``):
+
+* A pose ``g`` is a ``(..., 4, 4)`` homogeneous matrix ``[[R, p], [0, 1]]`` mapping points of
+  its own frame into the parent frame (``g = g_world_ee`` for an end-effector pose).
+* Twists and wrenches are 6-vectors ordered **linear first**: ``xi = [v; w]``, ``F = [f; m]``.
+* ``se3_exp(xi) = expm(hat(xi))``; a body twist ``V`` applied over ``dt`` moves ``g`` to
+  ``g @ se3_exp(V * dt)``.
+* ``adjoint(g) = [[R, hat(p) R], [0, R]]`` (the paper's appendix), so that
+  ``hat(Ad_g xi) = g hat(xi) g^-1``.
+
+All functions are batched over leading dimensions and accept numpy arrays or torch tensors
+(differentiable), float32 or float64.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ._backend import as_array, backend
+from .checks import check_finite, check_pose, check_rotation, check_shape
+
+# Below this angle (rad) the closed forms are replaced by their Taylor series.
+_SMALL = 1e-3
+# Above pi - this, so3_log takes the rotation axis from the symmetric part of R.
+_NEAR_PI = 1e-2
+
+
+def hat(x: Any) -> Any:
+    """Hat map. ``(..., 3) -> (..., 3, 3)`` skew matrix, or ``(..., 6) [v; w] -> (..., 4, 4)`` in se(3)."""
+    x = as_array(x)
+    xp = backend(x)
+    if x.shape[-1] == 3:
+        z = xp.zeros_like(x[..., 0])
+        a, b, c = x[..., 0], x[..., 1], x[..., 2]
+        rows = [xp.stack([z, -c, b], -1), xp.stack([c, z, -a], -1), xp.stack([-b, a, z], -1)]
+        return xp.stack(rows, -2)
+    if x.shape[-1] == 6:
+        W = hat(x[..., 3:])
+        top = xp.cat([W, x[..., :3, None]], -1)
+        bottom = xp.zeros_like(top[..., :1, :])
+        return xp.cat([top, bottom], -2)
+    raise ValueError(f"hat: expected a (..., 3) or (..., 6) vector, got shape {tuple(x.shape)}.")
+
+
+def vee(X: Any) -> Any:
+    """Inverse of :func:`hat`: ``(..., 3, 3) -> (..., 3)`` as ``[X21, X02, X10]``, ``(..., 4, 4) -> (..., 6)``.
+
+    The entries are read as they are (no skew projection), as in the paper's
+    ``(R_ref^T R - R^T R_ref)^vee``, whose argument is already skew-symmetric.
+    """
+    X = as_array(X)
+    xp = backend(X)
+    if tuple(X.shape[-2:]) == (3, 3):
+        return xp.stack([X[..., 2, 1], X[..., 0, 2], X[..., 1, 0]], -1)
+    if tuple(X.shape[-2:]) == (4, 4):
+        return xp.cat([X[..., :3, 3], vee(X[..., :3, :3])], -1)
+    raise ValueError(f"vee: expected a (..., 3, 3) or (..., 4, 4) matrix, got shape {tuple(X.shape)}.")
+
+
+def _series(theta: Any, xp: Any) -> tuple[Any, Any, Any]:
+    """Return A = sin t / t, B = (1 - cos t) / t^2, C = (t - sin t) / t^3, safe at t = 0."""
+    small = theta < _SMALL
+    t = xp.where(small, xp.ones_like(theta), theta)
+    t2s = theta * theta
+    A = xp.where(small, 1.0 - t2s / 6.0 + t2s * t2s / 120.0, xp.sin(t) / t)
+    B = xp.where(small, 0.5 - t2s / 24.0 + t2s * t2s / 720.0, (1.0 - xp.cos(t)) / (t * t))
+    C = xp.where(small, 1.0 / 6.0 - t2s / 120.0 + t2s * t2s / 5040.0, (t - xp.sin(t)) / (t * t * t))
+    return A, B, C
+
+
+def so3_exp(w: Any) -> Any:
+    """Rodrigues' formula: rotation vector ``(..., 3)`` -> rotation matrix ``(..., 3, 3)``."""
+    w = as_array(w)
+    check_shape(w, (3,), "w")
+    check_finite(w, "w")
+    xp = backend(w)
+    theta = xp.norm(w, -1)
+    A, B, _ = _series(theta, xp)
+    W = hat(w)
+    eye = xp.eye_like(w, 3)
+    return eye + A[..., None, None] * W + B[..., None, None] * xp.matmul(W, W)
+
+
+def so3_log(R: Any) -> Any:
+    """Rotation matrix ``(..., 3, 3)`` -> rotation vector ``(..., 3)`` with angle in [0, pi].
+
+    Accurate near the identity (Taylor series) and near pi, where the axis is read from the
+    symmetric part of ``R`` (the sign of a 180-degree rotation vector is arbitrary: both
+    ``+pi n`` and ``-pi n`` give the same ``R``; the sign is taken from the skew part when
+    it is not negligible).
+    """
+    R = as_array(R)
+    check_rotation(R, "R")
+    xp = backend(R)
+    skew = vee(R - xp.swap(R)) * 0.5  # = sin(theta) * n
+    sin_t = xp.norm(skew, -1)
+    cos_t = xp.clip((xp.trace(R) - 1.0) * 0.5, -1.0, 1.0)
+    theta = xp.atan2(sin_t, cos_t)
+
+    # Generic and small-angle branch: w = theta / sin(theta) * skew.
+    small = theta < _SMALL
+    s_safe = xp.where(small, xp.ones_like(sin_t), sin_t)
+    t2 = theta * theta
+    factor = xp.where(small, 1.0 + t2 / 6.0 + 7.0 * t2 * t2 / 360.0, theta / s_safe)
+    w_generic = factor[..., None] * skew
+
+    # Near-pi branch: n n^T = (sym(R) - cos I) / (1 - cos).
+    near_pi = theta > (3.141592653589793 - _NEAR_PI)
+    eye = xp.eye_like(R[..., 0], 3)
+    one_m_cos = xp.where(near_pi, 1.0 - cos_t, xp.ones_like(cos_t))
+    nnT = ((R + xp.swap(R)) * 0.5 - cos_t[..., None, None] * eye) / one_m_cos[..., None, None]
+    diag = xp.diagonal(nnT)
+    k = xp.argmax(diag, -1)
+    # nnT is symmetric: its row k is its column k. Select it with a one-hot (works in both backends).
+    onehot = (xp.expand_dims(k, -1) == _arange3(k, xp)) * xp.ones_like(diag)
+    col = xp.einsum("...i,...ij->...j", onehot, nnT)
+    dk = xp.sum(onehot * diag, -1)
+    n = col / xp.sqrt(xp.clip(dk, 1e-12, None))[..., None]
+    # Choose the sign that agrees with the (small but informative) skew part.
+    s = xp.sign(xp.sum(n * skew, -1))
+    s = xp.where(s == 0, xp.ones_like(s), s)
+    w_pi = (theta * s)[..., None] * n
+    return xp.where(near_pi[..., None], w_pi, w_generic)
+
+
+def _arange3(like: Any, xp: Any) -> Any:
+    if xp.name == "torch":
+        import torch
+
+        return torch.arange(3, device=like.device)
+    import numpy as np
+
+    return np.arange(3)
+
+
+def make_pose(R: Any, p: Any) -> Any:
+    """Assemble ``(..., 4, 4)`` poses from rotations ``(..., 3, 3)`` and positions ``(..., 3)``."""
+    R, p = as_array(R), as_array(p)
+    check_shape(R, (3, 3), "R")
+    check_shape(p, (3,), "p")
+    xp = backend(R)
+    top = xp.cat([R, p[..., :, None]], -1)
+    bottom = xp.zeros_like(top[..., :1, :])
+    bottom[..., 0, 3] = 1.0
+    return xp.cat([top, bottom], -2)
+
+
+def split_pose(g: Any) -> tuple[Any, Any]:
+    """Return ``(R, p)`` views of a ``(..., 4, 4)`` pose."""
+    check_shape(g, (4, 4), "g")
+    return g[..., :3, :3], g[..., :3, 3]
+
+
+def se3_exp(xi: Any) -> Any:
+    """Exponential map ``[v; w] (..., 6) -> (..., 4, 4)``."""
+    xi = as_array(xi)
+    check_shape(xi, (6,), "xi")
+    check_finite(xi, "xi")
+    xp = backend(xi)
+    v, w = xi[..., :3], xi[..., 3:]
+    theta = xp.norm(w, -1)
+    A, B, C = _series(theta, xp)
+    W = hat(w)
+    W2 = xp.matmul(W, W)
+    eye = xp.eye_like(w, 3)
+    R = eye + A[..., None, None] * W + B[..., None, None] * W2
+    V = eye + B[..., None, None] * W + C[..., None, None] * W2
+    p = xp.einsum("...ij,...j->...i", V, v)
+    return make_pose(R, p)
+
+
+def se3_log(g: Any) -> Any:
+    """Logarithm ``(..., 4, 4) -> [v; w] (..., 6)``, rotation angle in [0, pi]."""
+    g = as_array(g)
+    check_pose(g, "g")
+    xp = backend(g)
+    R, p = g[..., :3, :3], g[..., :3, 3]
+    w = so3_log(R)
+    theta = xp.norm(w, -1)
+    A, B, _ = _series(theta, xp)
+    small = theta < _SMALL
+    t = xp.where(small, xp.ones_like(theta), theta)
+    t2 = theta * theta
+    D = xp.where(small, 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0, (1.0 - A / (2.0 * B)) / (t * t))
+    W = hat(w)
+    eye = xp.eye_like(w, 3)
+    V_inv = eye - 0.5 * W + D[..., None, None] * xp.matmul(W, W)
+    v = xp.einsum("...ij,...j->...i", V_inv, p)
+    return xp.cat([v, w], -1)
+
+
+def se3_inverse(g: Any) -> Any:
+    """Inverse of a rigid transform: ``[[R^T, -R^T p], [0, 1]]``."""
+    g = as_array(g)
+    check_pose(g, "g")
+    xp = backend(g)
+    R, p = g[..., :3, :3], g[..., :3, 3]
+    Rt = xp.swap(R)
+    return make_pose(Rt, -xp.einsum("...ij,...j->...i", Rt, p))
+
+
+def adjoint(g: Any) -> Any:
+    """Adjoint ``Ad_g = [[R, hat(p) R], [0, R]]`` (6x6, linear-first ordering)."""
+    g = as_array(g)
+    check_pose(g, "g")
+    xp = backend(g)
+    R, p = g[..., :3, :3], g[..., :3, 3]
+    top = xp.cat([R, xp.matmul(hat(p), R)], -1)
+    bottom = xp.cat([xp.zeros_like(R), R], -1)
+    return xp.cat([top, bottom], -2)
+
+
+def act_on_wrench(g: Any, F: Any) -> Any:
+    """Group action on wrenches, ``g o F = Ad_{g^-1}^T F`` (paper appendix, Definition 1)."""
+    F = as_array(F)
+    check_shape(F, (6,), "F")
+    xp = backend(F)
+    Ad = adjoint(se3_inverse(g))
+    return xp.einsum("...ji,...j->...i", Ad, F)
+
+
+def transform_points(g: Any, points: Any) -> Any:
+    """Apply poses ``(..., 4, 4)`` to points ``(..., N, 3)`` (``R x + p``)."""
+    points = as_array(points)
+    check_shape(points, (3,), "points")
+    xp = backend(points)
+    R, p = g[..., :3, :3], g[..., :3, 3]
+    return xp.einsum("...ij,...nj->...ni", R, points) + p[..., None, :]

@@ -1,0 +1,202 @@
+"""Conversions between rotation representations.
+
+* rotation vector (``rotvec``, axis * angle, ``(..., 3)``) — :func:`rotvec_to_matrix`, :func:`matrix_to_rotvec`;
+* 6D representation (``rot6d``, Zhou et al. 2019): the **first two columns** of ``R``,
+  concatenated as ``[R[:, 0]; R[:, 1]]`` ``(..., 6)``; decoded by Gram-Schmidt, so network
+  outputs that are not exactly orthonormal map to the nearest valid rotation of that form;
+* quaternions in **(x, y, z, w)** order, scalar last, like scipy and LeRobot's ``Rotation``;
+  :func:`matrix_to_quat` returns the representative with ``w >= 0``;
+* extrinsic x-y-z Euler angles (scipy's lowercase ``"xyz"``) and single-axis rotations, for
+  scenario presets and noise models.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ._backend import as_array, backend
+from .checks import check_finite, check_rotation, check_shape, checks_enabled
+from .lie import so3_exp, so3_log
+
+
+def rotvec_to_matrix(rotvec: Any) -> Any:
+    """Rotation vector ``(..., 3)`` -> matrix ``(..., 3, 3)`` (same as :func:`so3_exp`)."""
+    return so3_exp(rotvec)
+
+
+def matrix_to_rotvec(R: Any) -> Any:
+    """Matrix ``(..., 3, 3)`` -> rotation vector ``(..., 3)``, angle in [0, pi] (same as :func:`so3_log`)."""
+    return so3_log(R)
+
+
+def matrix_to_rot6d(R: Any) -> Any:
+    """Matrix ``(..., 3, 3)`` -> ``(..., 6)`` = first column then second column."""
+    R = as_array(R)
+    check_rotation(R, "R")
+    xp = backend(R)
+    return xp.cat([R[..., :, 0], R[..., :, 1]], -1)
+
+
+def _cross(a: Any, b: Any, xp: Any) -> Any:
+    return xp.stack(
+        [a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+         a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+         a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]],
+        -1,
+    )
+
+
+def rot6d_to_matrix(x: Any, eps: float = 1e-6) -> Any:
+    """``(..., 6)`` -> rotation matrix by Gram-Schmidt on the two columns.
+
+    Raises ``ValueError`` if a column is (near) zero or the two columns are (near) parallel,
+    since no rotation is then defined.
+    """
+    x = as_array(x)
+    check_shape(x, (6,), "rot6d")
+    check_finite(x, "rot6d")
+    xp = backend(x)
+    a1, a2 = x[..., :3], x[..., 3:]
+    n1 = xp.norm(a1, -1, keepdims=True)
+    b1 = a1 / xp.clip(n1, eps, None)
+    u2 = a2 - xp.sum(b1 * a2, -1, keepdims=True) * b1
+    n2 = xp.norm(u2, -1, keepdims=True)
+    if checks_enabled() and _numel(n1) and min(xp.to_float(n1.min()), xp.to_float(n2.min())) < eps:
+        raise ValueError(
+            "rot6d: degenerate 6D rotation (a zero column, or two parallel columns); "
+            "expected the first two columns of a rotation matrix."
+        )
+    b2 = u2 / xp.clip(n2, eps, None)
+    b3 = _cross(b1, b2, xp)
+    return xp.stack([b1, b2, b3], -1)
+
+
+def _numel(x: Any) -> int:
+    n = getattr(x, "numel", None)
+    return int(n()) if callable(n) else int(x.size)
+
+
+def quat_to_matrix(q: Any) -> Any:
+    """Quaternion ``(..., 4)`` in **(x, y, z, w)** order -> matrix. The quaternion is normalised first."""
+    q = as_array(q)
+    check_shape(q, (4,), "quat")
+    check_finite(q, "quat")
+    xp = backend(q)
+    n = xp.norm(q, -1, keepdims=True)
+    if checks_enabled() and _numel(n) and xp.to_float(n.min()) < 1e-8:
+        raise ValueError("quat: zero-norm quaternion; expected unit quaternions in (x, y, z, w) order.")
+    q = q / n
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    rows = [
+        xp.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        xp.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        xp.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ]
+    return xp.stack(rows, -2)
+
+
+def matrix_to_quat(R: Any) -> Any:
+    """Matrix -> unit quaternion ``(..., 4)`` in **(x, y, z, w)** order with ``w >= 0``.
+
+    Shepperd's method: the largest of the four candidate denominators is used, so the result
+    is accurate for every rotation, including 180-degree ones.
+    """
+    R = as_array(R)
+    check_rotation(R, "R")
+    xp = backend(R)
+    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    tr = m00 + m11 + m22
+    # Four candidates, each with a well-conditioned denominator in its own region.
+    cands = xp.stack(
+        [
+            xp.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1], 1 + tr], -1),
+            xp.stack([1 + m00 - m11 - m22, R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0], R[..., 2, 1] - R[..., 1, 2]], -1),
+            xp.stack([R[..., 0, 1] + R[..., 1, 0], 1 + m11 - m00 - m22, R[..., 1, 2] + R[..., 2, 1], R[..., 0, 2] - R[..., 2, 0]], -1),
+            xp.stack([R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1], 1 + m22 - m00 - m11, R[..., 1, 0] - R[..., 0, 1]], -1),
+        ],
+        -2,
+    )  # (..., 4, 4): candidate c has its "big" entry at index [3, 0, 1, 2][c]
+    big = xp.stack([1 + tr, 1 + m00 - m11 - m22, 1 + m11 - m00 - m22, 1 + m22 - m00 - m11], -1)
+    k = xp.argmax(big, -1)
+    onehot = (xp.expand_dims(k, -1) == _arange4(k, xp)) * xp.ones_like(big)
+    q = xp.einsum("...c,...ci->...i", onehot, cands)
+    q = q / xp.norm(q, -1, keepdims=True)
+    s = xp.where(q[..., 3:4] < 0, -xp.ones_like(q[..., 3:4]), xp.ones_like(q[..., 3:4]))
+    return q * s
+
+
+def _arange4(like: Any, xp: Any) -> Any:
+    if xp.name == "torch":
+        import torch
+
+        return torch.arange(4, device=like.device)
+    import numpy as np
+
+    return np.arange(4)
+
+
+def rot_x(angle: Any) -> Any:
+    """Rotation about x by ``angle`` rad (batched)."""
+    return _axis_rotation(angle, 0)
+
+
+def rot_y(angle: Any) -> Any:
+    """Rotation about y by ``angle`` rad (batched)."""
+    return _axis_rotation(angle, 1)
+
+
+def rot_z(angle: Any) -> Any:
+    """Rotation about z by ``angle`` rad (batched)."""
+    return _axis_rotation(angle, 2)
+
+
+def _axis_rotation(angle: Any, axis: int) -> Any:
+    angle = as_array(angle)
+    xp = backend(angle)
+    z = xp.zeros_like(angle)
+    parts = [z, z, z]
+    parts[axis] = angle
+    return so3_exp(xp.stack(parts, -1))
+
+
+def euler_xyz_to_matrix(angles: Any) -> Any:
+    """Extrinsic x-y-z Euler angles ``(..., 3)`` rad -> ``Rz(c) @ Ry(b) @ Rx(a)`` (scipy ``"xyz"``)."""
+    angles = as_array(angles)
+    check_shape(angles, (3,), "angles")
+    xp = backend(angles)
+    return xp.matmul(rot_z(angles[..., 2]), xp.matmul(rot_y(angles[..., 1]), rot_x(angles[..., 0])))
+
+
+def project_to_rotation(M: Any) -> Any:
+    """Nearest rotation matrix to ``M`` in the Frobenius norm (SVD projection, det = +1)."""
+    M = as_array(M)
+    check_shape(M, (3, 3), "M")
+    xp = backend(M)
+    if xp.name == "torch":
+        import torch
+
+        U, _, Vh = torch.linalg.svd(M)
+        d = torch.sign(torch.linalg.det(U @ Vh))
+        D = torch.diag_embed(torch.stack([torch.ones_like(d), torch.ones_like(d), d], -1))
+        return U @ D @ Vh
+    import numpy as np
+
+    U, _, Vh = np.linalg.svd(M)
+    d = np.sign(np.linalg.det(U @ Vh))
+    D = np.stack([np.ones_like(d), np.ones_like(d), d], -1)[..., None, :] * np.eye(3)
+    return U @ D @ Vh
+
+
+__all__ = [
+    "rotvec_to_matrix",
+    "matrix_to_rotvec",
+    "matrix_to_rot6d",
+    "rot6d_to_matrix",
+    "quat_to_matrix",
+    "matrix_to_quat",
+    "rot_x",
+    "rot_y",
+    "rot_z",
+    "euler_xyz_to_matrix",
+    "project_to_rotation",
+]
