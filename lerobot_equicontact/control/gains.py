@@ -43,7 +43,7 @@ GAIN_MODE_KEYS: dict[str, GainMode] = {
 }
 
 #: Bounds accepted anywhere a gain enters the controller (N/m and N*m/rad).
-MIN_GAIN = 1.0
+MIN_GAIN = 10.0  # below this a value is far more likely a log10 gain than a stiffness
 MAX_GAIN = 1.0e5
 
 
