@@ -1,0 +1,325 @@
+"""LeRobot ``ProcessorStep``s for the world <-> end-effector frame conversion (``equicontact/*``).
+
+Thin wrappers around :mod:`.frames`; importing this module registers them with
+``ProcessorStepRegistry`` so saved pipelines reload by name:
+
+* ``equicontact/world_to_ee_observation`` — world pose + reference (+ wrench) ->
+  ``observation.state = [GCEV, wrench]`` and ``observation.ee_pose_in_ref``; the world pose is
+  remembered (complementary data ``equicontact.world_pose`` and a cache) for the action steps.
+* ``equicontact/world_to_ee_action`` — world action (15) -> EE action (12), per-step for a
+  single action per observation, chunk-relative for ``(B, K, 15)`` chunks.
+* ``equicontact/ee_to_world_action`` — EE action (12) -> world action (15) using the current
+  measured pose (from the transition, or the paired observation step when the pipeline sees only
+  the action, as ``lerobot-eval``'s env post-processor does).
+* ``equicontact/reference_noise`` — training-time reference-frame noise on the GCEV.
+
+Placement: these steps run on *raw* (unnormalised) values, so they go before LeRobot's
+normalizer in a pre-processor and after its unnormalizer in a post-processor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
+from lerobot.processor.pipeline import ProcessorStep, ProcessorStepRegistry
+from lerobot.lerobot_types import TransitionKey
+
+from ..datasets import schema
+from . import frames
+from .frames import ActionConvention, ActionConventionError
+
+#: Complementary-data key under which the observation step leaves the world pose it consumed.
+WORLD_POSE_KEY = "equicontact.world_pose"
+
+
+def _as_tensor(x: Any) -> torch.Tensor:
+    if isinstance(x, torch.Tensor):
+        return x
+    return torch.as_tensor(np.asarray(x, dtype=np.float32))
+
+
+def _world_pose_from(transition: dict, state_key: str) -> torch.Tensor | None:
+    """The measured world pose of this transition: stashed by the observation step, or still raw."""
+    comp = transition.get(TransitionKey.COMPLEMENTARY_DATA) or {}
+    if comp.get(WORLD_POSE_KEY) is not None:
+        return comp[WORLD_POSE_KEY]
+    obs = transition.get(TransitionKey.OBSERVATION) or {}
+    state = obs.get(state_key)
+    if state is not None and state.shape[-1] == schema.WORLD_POSE_DIM:
+        return state
+    return None
+
+
+def _vector(shape: int) -> PolicyFeature:
+    return PolicyFeature(type=FeatureType.STATE, shape=(shape,))
+
+
+@ProcessorStepRegistry.register("equicontact/world_to_ee_observation")
+@dataclass
+class WorldToEEObservationStep(ProcessorStep):
+    """World observation -> left-invariant EE-frame observation.
+
+    Reads ``state_key`` (world EE pose, 9), ``reference_key`` (9) and ``wrench_key`` (6, or
+    ``None`` for the GCEV-only pick variant); writes ``state_key`` = ``[GCEV, wrench]`` and
+    ``ee_pose_in_ref_key``, drops the world-frame reference and wrench keys. The consumed world
+    pose goes to complementary data (``equicontact.world_pose``) and is cached for a paired
+    :class:`EEToWorldActionStep`.
+    """
+
+    state_key: str = schema.STATE
+    reference_key: str = schema.REFERENCE_POSE
+    wrench_key: str | None = schema.WRENCH
+    ee_pose_in_ref_key: str | None = schema.EE_POSE_IN_REF
+    _last_world_pose: torch.Tensor | None = field(default=None, init=False, repr=False)
+
+    def __call__(self, transition: dict) -> dict:
+        obs = transition.get(TransitionKey.OBSERVATION)
+        if obs is None:
+            return transition
+        missing = [k for k in (self.state_key, self.reference_key, self.wrench_key) if k and k not in obs]
+        if missing:
+            raise KeyError(
+                f"equicontact/world_to_ee_observation: missing observation feature(s) {missing}; "
+                f"it needs the world EE pose '{self.state_key}' (9), the reference pose "
+                f"'{self.reference_key}' (9)" + (f" and the wrench '{self.wrench_key}' (6)." if self.wrench_key else ".")
+            )
+        obs = dict(obs)
+        world = _as_tensor(obs[self.state_key])
+        wrench = _as_tensor(obs.pop(self.wrench_key)).to(world) if self.wrench_key else None
+        state, ee_in_ref = frames.world_to_ee_observation(world, _as_tensor(obs.pop(self.reference_key)).to(world), wrench)
+        obs[self.state_key] = state
+        if self.ee_pose_in_ref_key:
+            obs[self.ee_pose_in_ref_key] = ee_in_ref
+        new = dict(transition)
+        new[TransitionKey.OBSERVATION] = obs
+        comp = dict(new.get(TransitionKey.COMPLEMENTARY_DATA) or {})
+        comp[WORLD_POSE_KEY] = world
+        new[TransitionKey.COMPLEMENTARY_DATA] = comp
+        self._last_world_pose = world.detach()
+        return new
+
+    def cached_world_pose(self) -> torch.Tensor | None:
+        """World pose seen by the last call (what an action-only post-processor executes against)."""
+        return self._last_world_pose
+
+    def reset(self) -> None:
+        self._last_world_pose = None
+
+    def get_config(self) -> dict[str, Any]:
+        return {
+            "state_key": self.state_key,
+            "reference_key": self.reference_key,
+            "wrench_key": self.wrench_key,
+            "ee_pose_in_ref_key": self.ee_pose_in_ref_key,
+        }
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        obs = dict(features.get(PipelineFeatureType.OBSERVATION, {}))
+        obs.pop(self.reference_key, None)
+        if self.wrench_key:
+            obs.pop(self.wrench_key, None)
+        obs[self.state_key] = _vector(schema.EE_STATE_DIM if self.wrench_key else schema.REL_POSE_DIM)
+        if self.ee_pose_in_ref_key:
+            obs[self.ee_pose_in_ref_key] = _vector(schema.WORLD_POSE_DIM)
+        out = dict(features)
+        out[PipelineFeatureType.OBSERVATION] = obs
+        return out
+
+
+@ProcessorStepRegistry.register("equicontact/world_to_ee_action")
+@dataclass
+class WorldToEEActionStep(ProcessorStep):
+    """World action ``(B, 15)`` -> EE action ``(B, 12)`` against the transition's measured pose.
+
+    ``PER_STEP``: one action per observation (``(B, 15)`` with ``(B, 9)`` pose); a chunk
+    ``(B, K, 15)`` is refused, because ``g(t+k)`` is not in the batch — convert the dataset offline
+    instead. ``CHUNK_RELATIVE``: a chunk ``(B, K, 15)`` relative to the observation's pose.
+    """
+
+    state_key: str = schema.STATE
+    convention: str = ActionConvention.PER_STEP.value
+
+    def __post_init__(self) -> None:
+        self.convention = ActionConvention(self.convention).value
+
+    def __call__(self, transition: dict) -> dict:
+        action = transition.get(TransitionKey.ACTION)
+        if action is None:
+            return transition
+        world = _world_pose_from(transition, self.state_key)
+        if world is None:
+            raise KeyError(
+                f"equicontact/world_to_ee_action: no world end-effector pose in the transition (neither "
+                f"complementary data '{WORLD_POSE_KEY}' nor a 9-dim '{self.state_key}')."
+            )
+        action = _as_tensor(action).to(world)
+        if ActionConvention(self.convention) is ActionConvention.PER_STEP:
+            if action.ndim == world.ndim + 1:
+                raise ActionConventionError(
+                    "equicontact/world_to_ee_action: a (B, K, 15) action chunk cannot be converted with the "
+                    "per-step convention a(t+k) = g(t+k)^-1 g_d(t+k): the batch holds only g(t). Convert "
+                    "the dataset offline (lerobot-equicontact convert) or use convention='chunk_relative'."
+                )
+            rel = frames.world_to_ee_action(world, action)
+        else:
+            if action.ndim != world.ndim + 1:
+                raise ActionConventionError(
+                    "equicontact/world_to_ee_action: convention='chunk_relative' expects an action chunk "
+                    f"(B, K, 15) anchored on the observation's pose; got action shape {tuple(action.shape)}."
+                )
+            rel = frames.world_to_ee_action_chunk(world, action)
+        new = dict(transition)
+        new[TransitionKey.ACTION] = rel
+        return new
+
+    def get_config(self) -> dict[str, Any]:
+        return {"state_key": self.state_key, "convention": self.convention}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        out = dict(features)
+        act = dict(features.get(PipelineFeatureType.ACTION, {}))
+        if schema.ACTION in act:
+            act[schema.ACTION] = PolicyFeature(type=FeatureType.ACTION, shape=(schema.EE_ACTION_DIM,))
+        out[PipelineFeatureType.ACTION] = act
+        return out
+
+
+@ProcessorStepRegistry.register("equicontact/ee_to_world_action")
+@dataclass
+class EEToWorldActionStep(ProcessorStep):
+    """EE action (12) -> world action (15) = desired pose ``[p, rot6d]`` + linear gains.
+
+    The measured pose comes from the transition (robot pipelines that see the observation), else
+    from ``observation_step`` — the paired :class:`WorldToEEObservationStep` of the
+    pre-processor, for pipelines that see only the action (``lerobot-eval``'s env
+    post-processor). ``PER_STEP`` decodes ``(B, 12)``; ``CHUNK_RELATIVE`` only a whole chunk
+    ``(B, K, 12)`` against the pose it was predicted at (a single chunk element cannot be placed).
+    """
+
+    state_key: str = schema.STATE
+    convention: str = ActionConvention.PER_STEP.value
+    observation_step: WorldToEEObservationStep | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        self.convention = ActionConvention(self.convention).value
+
+    def __call__(self, transition: dict) -> dict:
+        action = transition.get(TransitionKey.ACTION)
+        if action is None:
+            return transition
+        world = _world_pose_from(transition, self.state_key)
+        if world is None and self.observation_step is not None:
+            world = self.observation_step.cached_world_pose()
+        if world is None:
+            raise RuntimeError(
+                "equicontact/ee_to_world_action: no measured world pose to execute the action against. "
+                f"Give the transition an observation '{self.state_key}' (9) or pair the step with the "
+                "WorldToEEObservationStep of the pre-processor (observation_step=...) and run it first."
+            )
+        action = _as_tensor(action)
+        world = world.to(device=action.device, dtype=action.dtype)
+        if ActionConvention(self.convention) is ActionConvention.PER_STEP:
+            if action.ndim == world.ndim + 1:
+                raise ActionConventionError(
+                    "equicontact/ee_to_world_action: got an action chunk (B, K, 12) with the per-step "
+                    "convention; each action must be decoded against the pose measured when it is executed."
+                )
+            out = frames.ee_to_world_action(world, action)
+        else:
+            if action.ndim != world.ndim + 1:
+                frames.require_per_step(self.convention, "equicontact/ee_to_world_action on a single action")
+            out = frames.ee_to_world_action_chunk(world, action)
+        new = dict(transition)
+        new[TransitionKey.ACTION] = out
+        return new
+
+    def get_config(self) -> dict[str, Any]:
+        return {"state_key": self.state_key, "convention": self.convention}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        out = dict(features)
+        act = dict(features.get(PipelineFeatureType.ACTION, {}))
+        if schema.ACTION in act:
+            act[schema.ACTION] = PolicyFeature(type=FeatureType.ACTION, shape=(schema.WORLD_ACTION_DIM,))
+        out[PipelineFeatureType.ACTION] = act
+        return out
+
+
+@ProcessorStepRegistry.register("equicontact/reference_noise")
+@dataclass
+class ReferenceNoiseStep(ProcessorStep):
+    """Training-time reference-frame noise: re-draws the GCEV of ``state_key`` from ``ee_pose_in_ref``.
+
+    A fresh perturbation per sample and per call (:func:`frames.perturb_reference`; uniform per
+    axis, ±``position_noise`` m along the reference axes, ±``rotation_noise_deg`` right-multiplied).
+    It acts only on transitions that carry an action, i.e. training batches — inference calls
+    (``select_action`` on an observation alone) pass through untouched. Place it before the
+    normalizer. ``seed`` makes the draws reproducible (``None``: torch's global RNG).
+    """
+
+    state_key: str = schema.STATE
+    ee_pose_in_ref_key: str = schema.EE_POSE_IN_REF
+    position_noise: float = frames.DEFAULT_POSITION_NOISE
+    rotation_noise_deg: float = frames.DEFAULT_ROTATION_NOISE_DEG
+    seed: int | None = None
+    _generator: torch.Generator | None = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.position_noise < 0 or self.rotation_noise_deg < 0:
+            raise ValueError(
+                f"equicontact/reference_noise: noise magnitudes must be >= 0, got position_noise="
+                f"{self.position_noise}, rotation_noise_deg={self.rotation_noise_deg}."
+            )
+        self.reset()
+
+    def reset(self) -> None:
+        if self.seed is not None:
+            self._generator = torch.Generator().manual_seed(int(self.seed))
+
+    def __call__(self, transition: dict) -> dict:
+        obs = transition.get(TransitionKey.OBSERVATION)
+        if obs is None or transition.get(TransitionKey.ACTION) is None:
+            return transition
+        if self.ee_pose_in_ref_key not in obs:
+            raise KeyError(
+                f"equicontact/reference_noise: observation '{self.ee_pose_in_ref_key}' is missing; it is "
+                "written by lerobot-equicontact convert (or equicontact/world_to_ee_observation)."
+            )
+        obs = dict(obs)
+        state = _as_tensor(obs[self.state_key])
+        h = _as_tensor(obs[self.ee_pose_in_ref_key]).to(state)
+        gen = self._generator
+        if gen is not None and h.device.type != "cpu":
+            h_cpu = h.cpu()
+            noisy = frames.perturb_ee_state(state.cpu(), h_cpu, self.position_noise, self.rotation_noise_deg, gen)
+            obs[self.state_key] = noisy.to(state.device)
+        else:
+            obs[self.state_key] = frames.perturb_ee_state(state, h, self.position_noise, self.rotation_noise_deg, gen)
+        new = dict(transition)
+        new[TransitionKey.OBSERVATION] = obs
+        return new
+
+    def get_config(self) -> dict[str, Any]:
+        return {
+            "state_key": self.state_key,
+            "ee_pose_in_ref_key": self.ee_pose_in_ref_key,
+            "position_noise": self.position_noise,
+            "rotation_noise_deg": self.rotation_noise_deg,
+            "seed": self.seed,
+        }
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
