@@ -264,3 +264,17 @@ def test_bad_inputs_raise_clear_errors(rng):
     with geo.checks_disabled():
         geo.gcev(bad_rot, g)
     assert geo.checks_enabled()
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-6, 0.7, 3.0, np.pi - 1e-6])
+def test_single_pose_fast_paths_agree_with_batched_code(rng, angle):
+    for n in unit(rng, 10):
+        w = n * angle
+        xi = np.r_[rng.normal(size=3), w]
+        R = geo.so3_exp(w)
+        np.testing.assert_allclose(R, geo.so3_exp(w[None])[0], atol=1e-12)
+        np.testing.assert_allclose(geo.so3_exp(geo.so3_log(R)), R, atol=1e-9)
+        np.testing.assert_allclose(geo.so3_log(R), geo.so3_log(R[None])[0], atol=1e-9)
+        g = geo.se3_exp(xi)
+        np.testing.assert_allclose(g, geo.se3_exp(xi[None])[0], atol=1e-12)
+        np.testing.assert_allclose(geo.se3_inverse(g), geo.se3_inverse(g[None])[0], atol=1e-12)

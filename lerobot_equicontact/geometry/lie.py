@@ -18,6 +18,10 @@ from __future__ import annotations
 
 from typing import Any
 
+import math
+
+import numpy as np
+
 from ._backend import as_array, backend
 from .checks import check_finite, check_pose, check_rotation, check_shape
 
@@ -25,6 +29,60 @@ from .checks import check_finite, check_pose, check_rotation, check_shape
 _SMALL = 1e-3
 # Above pi - this, so3_log takes the rotation axis from the symmetric part of R.
 _NEAR_PI = 1e-2
+
+
+# ---------------------------------------------------------------------------------------------
+# Unbatched float64 numpy fast paths. A simulator calls these for one pose at the physics rate,
+# where the generic batched code's per-call overhead (~100 us) would dominate; same formulas.
+
+
+def _is_single_np(x: Any, trailing: tuple[int, ...]) -> bool:
+    return isinstance(x, np.ndarray) and x.shape == trailing and x.dtype == np.float64
+
+
+def _so3_exp_single(w: np.ndarray) -> np.ndarray:
+    t2 = float(w @ w)
+    if t2 < _SMALL**2:
+        A, B = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0
+    else:
+        t = math.sqrt(t2)
+        A, B = math.sin(t) / t, (1.0 - math.cos(t)) / t2
+    x, y, z = w
+    W = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + A * W + B * (W @ W)
+
+
+def _se3_exp_single(xi: np.ndarray) -> np.ndarray:
+    v, w = xi[:3], xi[3:]
+    t2 = float(w @ w)
+    if t2 < _SMALL**2:
+        A, B, C = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
+    else:
+        t = math.sqrt(t2)
+        A, B, C = math.sin(t) / t, (1.0 - math.cos(t)) / t2, (t - math.sin(t)) / (t2 * t)
+    x, y, z = w
+    W = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    W2 = W @ W
+    g = np.eye(4)
+    g[:3, :3] = np.eye(3) + A * W + B * W2
+    g[:3, 3] = (np.eye(3) + B * W + C * W2) @ v
+    return g
+
+
+def _so3_log_single(R: np.ndarray) -> np.ndarray:
+    skew = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s = math.sqrt(float(skew @ skew))
+    c = min(1.0, max(-1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    theta = math.atan2(s, c)
+    if theta < _SMALL:
+        return (1.0 + theta * theta / 6.0) * skew
+    if theta <= math.pi - _NEAR_PI:
+        return (theta / s) * skew
+    nnT = (0.5 * (R + R.T) - c * np.eye(3)) / (1.0 - c)
+    k = int(np.argmax(np.diag(nnT)))
+    n = nnT[k] / math.sqrt(max(nnT[k, k], 1e-12))
+    sign = 1.0 if float(n @ skew) >= 0 else -1.0
+    return sign * theta * n
 
 
 def hat(x: Any) -> Any:
@@ -75,6 +133,8 @@ def so3_exp(w: Any) -> Any:
     w = as_array(w)
     check_shape(w, (3,), "w")
     check_finite(w, "w")
+    if _is_single_np(w, (3,)):
+        return _so3_exp_single(w)
     xp = backend(w)
     theta = xp.norm(w, -1)
     A, B, _ = _series(theta, xp)
@@ -93,6 +153,8 @@ def so3_log(R: Any) -> Any:
     """
     R = as_array(R)
     check_rotation(R, "R")
+    if _is_single_np(R, (3, 3)):
+        return _so3_log_single(R)
     xp = backend(R)
     skew = vee(R - xp.swap(R)) * 0.5  # = sin(theta) * n
     sin_t = xp.norm(skew, -1)
@@ -158,6 +220,8 @@ def se3_exp(xi: Any) -> Any:
     xi = as_array(xi)
     check_shape(xi, (6,), "xi")
     check_finite(xi, "xi")
+    if _is_single_np(xi, (6,)):
+        return _se3_exp_single(xi)
     xp = backend(xi)
     v, w = xi[..., :3], xi[..., 3:]
     theta = xp.norm(w, -1)
@@ -195,6 +259,11 @@ def se3_inverse(g: Any) -> Any:
     """Inverse of a rigid transform: ``[[R^T, -R^T p], [0, 1]]``."""
     g = as_array(g)
     check_pose(g, "g")
+    if _is_single_np(g, (4, 4)):
+        out = np.eye(4)
+        out[:3, :3] = g[:3, :3].T
+        out[:3, 3] = -g[:3, :3].T @ g[:3, 3]
+        return out
     xp = backend(g)
     R, p = g[..., :3, :3], g[..., :3, 3]
     Rt = xp.swap(R)
@@ -228,3 +297,29 @@ def transform_points(g: Any, points: Any) -> Any:
     xp = backend(points)
     R, p = g[..., :3, :3], g[..., :3, 3]
     return xp.einsum("...ij,...nj->...ni", R, points) + p[..., None, :]
+
+
+def displace_pose(g: Any, delta: Any, frame: str = "world") -> Any:
+    """Move poses ``g`` by ``delta = [dp; dtheta]`` (..., 6), rotating about ``g``'s own origin.
+
+    This is the teleoperation increment (a twist times ``dt``), with translation and rotation
+    decoupled so that rotating never swings the tool point around another origin:
+
+    * ``frame="world"``: ``p' = p + dp``, ``R' = so3_exp(dtheta) @ R`` (axes of the world frame);
+    * ``frame="body"``: ``p' = p + R @ dp``, ``R' = R @ so3_exp(dtheta)`` (axes of ``g`` itself).
+
+    Unlike ``g @ se3_exp(delta)`` (a screw motion), a pure rotation leaves ``p`` unchanged.
+    """
+    g = as_array(g)
+    delta = as_array(delta)
+    check_pose(g, "g")
+    check_shape(delta, (6,), "delta")
+    check_finite(delta, "delta")
+    if frame not in ("world", "body"):
+        raise ValueError(f"frame: expected 'world' or 'body', got {frame!r}.")
+    xp = backend(g)
+    R, p = g[..., :3, :3], g[..., :3, 3]
+    dR = so3_exp(delta[..., 3:])
+    if frame == "world":
+        return make_pose(xp.matmul(dR, R), p + delta[..., :3])
+    return make_pose(xp.matmul(R, dR), p + xp.einsum("...ij,...j->...i", R, delta[..., :3]))
