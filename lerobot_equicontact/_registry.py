@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 
 REGISTRATION_MODULES: list[str] = [
+    "lerobot_equicontact.policies.gcompact.configuration_gcompact",
 ]
 
 

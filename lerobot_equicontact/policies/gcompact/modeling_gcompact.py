@@ -1,0 +1,172 @@
+"""G-CompACT policy: LeRobot's ACT with a FiLM-conditioned vision trunk and left-invariant I/O.
+
+Architecture (paper, Fig. G-CompACT): ACT's CVAE + transformer encoder/decoder, unchanged and
+imported from ``lerobot.policies.act``. The encoder tokens are
+``[latent, state = (GCEV, wrench), image feature-map pixels of each wrist camera]``; the image
+features are ``z = beta(t) * z_raw + gamma(t)`` (FiLM, per channel) for the task-text embedding ``t``.
+The action head regresses a chunk of ``[p_rel, rotvec_rel, log10 gains]`` (place) or
+``[p_rel, rotvec_rel, gripper]`` (pick), all in the current end-effector frame.
+
+Text conditioning:
+
+* ``forward`` (training / validation loss): each sample's ``batch["task"]`` string (LeRobot's dataloader
+  puts it there); embeddings come from ``TaskTextEmbedder``, cached per distinct string.
+* ``predict_action_chunk`` / ``select_action`` (inference): the mean embedding of the configured prompt
+  set (paper, Sec. Implementation details), stored in the ``prompt_embedding`` buffer, hence in
+  checkpoints: a trained policy runs without its text encoder. The buffer is recomputed only if the
+  prompts or the encoder id change (``prompt_embedding_key``).
+
+Left-invariance (Prop. 1): the network sees only GCEV, the end-effector-frame wrench and wrist images,
+so two worlds related by a global ``g_l`` (``g -> g_l g``, ``g_ref -> g_l g_ref``) give the same action.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import torch
+from torch import Tensor, nn
+
+from lerobot.configs import FeatureType
+from lerobot.policies.act.modeling_act import (
+    ACT,
+    ACTPolicy,
+    ACTSinusoidalPositionEmbedding2d,
+    ACTTemporalEnsembler,
+)
+from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import OBS_STATE
+
+from .configuration_gcompact import GCompactConfig
+from .text import TaskTextEmbedder
+from .vision import FiLM, FiLMedBackbone, make_vision_trunk
+
+TASK_KEY = "task"
+
+
+class GCompact(ACT):
+    """ACT whose backbone is a ``FiLMedBackbone``; call it inside ``conditioned_on(t)``.
+
+    ACT's constructor is run on a copy of the config without image inputs (so it does not build its
+    torchvision backbone), then the trunk of ``config.vision_backbone``, the 1x1 feature projection
+    and the 2D sinusoidal embedding are added under ACT's attribute names, which keeps ACT's
+    ``forward`` and ``ACTPolicy.get_optim_params`` (split on ``model.backbone``) valid as they are.
+    """
+
+    def __init__(self, config: GCompactConfig):
+        config_without_cameras = copy.copy(config)
+        config_without_cameras.input_features = {
+            k: f for k, f in (config.input_features or {}).items() if f.type is not FeatureType.VISUAL
+        }
+        super().__init__(config_without_cameras)
+        self.config = config
+        trunk = make_vision_trunk(config)
+        self.backbone = FiLMedBackbone(trunk)
+        self.encoder_img_feat_input_proj = nn.Conv2d(trunk.out_channels, config.dim_model, kernel_size=1)
+        self.encoder_cam_feat_pos_embed = ACTSinusoidalPositionEmbedding2d(config.dim_model // 2)
+        self.film = FiLM(config.text_embedding_dim, trunk.out_channels) if config.use_film else None
+        if config.freeze_backbone:
+            self.backbone.requires_grad_(False)
+
+    @contextmanager
+    def conditioned_on(self, text_embedding: Tensor | None) -> Iterator[None]:
+        """Within the block, image features are FiLM-modulated by ``text_embedding`` (B, text_dim)."""
+        if self.film is None:
+            yield
+            return
+        if text_embedding is None:
+            raise ValueError("FiLM is enabled (`use_film=true`): a text embedding is required.")
+        self.backbone.modulation = self.film(text_embedding)
+        try:
+            yield
+        finally:
+            self.backbone.modulation = None
+
+    def forward(self, batch: dict[str, Tensor]):
+        if self.film is not None and self.backbone.modulation is None:
+            raise RuntimeError(
+                "GCompact.forward called outside `conditioned_on(text_embedding)`: the FiLM modulation is "
+                "unset. Use GCompactPolicy.forward / predict_action_chunk, or wrap the call."
+            )
+        return super().forward(batch)
+
+
+def _prompts_key(encoder_id: str | None, prompts: tuple[str, ...]) -> int:
+    """64-bit fingerprint of (text encoder id, prompts), to detect a stale ``prompt_embedding``."""
+    digest = hashlib.sha256(repr((encoder_id, prompts)).encode("utf-8")).digest()
+    return int.from_bytes(digest[:8], "little", signed=True)
+
+
+class GCompactPolicy(ACTPolicy):
+    """Geometric Compliant ACT (EquiContact's low-level policy) as a LeRobot policy type."""
+
+    config_class = GCompactConfig
+    name = "gcompact"
+
+    def __init__(self, config: GCompactConfig, **kwargs):
+        # ACTPolicy.__init__ would build ACT (with a torchvision-only backbone): set up the same fields.
+        PreTrainedPolicy.__init__(self, config)
+        config.validate_features()
+        self.config = config
+        self.model = GCompact(config)
+        if config.temporal_ensemble_coeff is not None:
+            self.temporal_ensembler = ACTTemporalEnsembler(config.temporal_ensemble_coeff, config.chunk_size)
+        # Plain attribute (not a submodule): the frozen encoder is neither saved nor optimised.
+        self.text_embedder = TaskTextEmbedder(config.text_encoder, config.text_embedding_dim)
+        self.register_buffer("prompt_embedding", torch.zeros(config.text_embedding_dim))
+        self.register_buffer("prompt_embedding_key", torch.tensor(0, dtype=torch.int64))
+        self.register_buffer("prompt_embedding_ready", torch.tensor(False))
+        self.reset()
+
+    def get_optim_params(self) -> list[dict]:
+        """ACT's two groups (policy at ``optimizer_lr``, backbone at ``optimizer_lr_backbone``),
+        without the backbone group when it is frozen."""
+        return [group for group in super().get_optim_params() if group["params"]]
+
+    # -- text conditioning -------------------------------------------------------------------------
+    def inference_text_embedding(self) -> Tensor:
+        """``(text_dim,)`` mean embedding of ``config.prompts``, computed once and kept in a buffer."""
+        key = _prompts_key(self.config.text_encoder, self.config.prompts)
+        if not bool(self.prompt_embedding_ready) or int(self.prompt_embedding_key) != key:
+            mean = self.text_embedder.mean_embedding(self.config.prompts)
+            self.prompt_embedding.copy_(mean.to(self.prompt_embedding))
+            self.prompt_embedding_key.fill_(key)
+            self.prompt_embedding_ready.fill_(True)
+        return self.prompt_embedding
+
+    def task_text_embedding(self, batch: dict) -> Tensor | None:
+        """``(B, text_dim)``: the embedding of each sample's ``task`` string, or of the prompt set
+        when the batch carries no task. ``None`` when FiLM is disabled."""
+        if not self.config.use_film:
+            return None
+        state = batch[OBS_STATE]
+        batch_size = state.shape[0]
+        tasks = batch.get(TASK_KEY)
+        if tasks is None:
+            return self.inference_text_embedding().expand(batch_size, -1)
+        if isinstance(tasks, str):
+            tasks = [tasks] * batch_size
+        if len(tasks) != batch_size:
+            raise ValueError(f"batch['task'] has {len(tasks)} strings for a batch of {batch_size} samples.")
+        return self.text_embedder.embed(list(tasks)).to(device=state.device, dtype=state.dtype)
+
+    # -- LeRobot policy API ------------------------------------------------------------------------
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        """``(B, chunk_size, action_dim)`` normalized actions, conditioned on the prompt-set mean."""
+        self.eval()
+        text = None
+        if self.config.use_film:
+            text = self.inference_text_embedding().expand(batch[OBS_STATE].shape[0], -1)
+        with self.model.conditioned_on(text):
+            return super().predict_action_chunk(batch)
+
+    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
+        """ACT's loss (masked L1 + ``kl_weight`` * KL), FiLM-conditioned on each sample's task."""
+        if self.training and self.config.use_film:
+            self.inference_text_embedding()  # so that every checkpoint carries it
+        with self.model.conditioned_on(self.task_text_embedding(batch)):
+            return super().forward(batch)

@@ -1,0 +1,56 @@
+"""Pre/post-processing pipelines of G-CompACT: LeRobot's default steps plus reference noise.
+
+Pre-processor::
+
+    rename_observations_processor -> to_batch_processor
+    -> equicontact/reference_noise (only if ``config.reference_noise``)
+    -> device_processor -> normalizer_processor
+
+Post-processor: ``unnormalizer_processor -> device_processor (cpu)``.
+
+The default steps keep their LeRobot names, so ``lerobot-eval`` / fine-tuning overrides
+(``device_processor``, ``rename_observations_processor``, ``normalizer_processor``,
+``unnormalizer_processor``) address them as for ACT.
+
+Reference noise runs on the raw (unnormalised) GCEV, before the normalizer, so the noisy GCEV is
+normalised with the dataset's state statistics exactly like the clean one. The step
+(``lerobot_equicontact.processors.steps.ReferenceNoiseStep``) acts only on transitions that carry an
+action (training/validation batches); observations at deployment pass through untouched.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+
+from lerobot.processor import PolicyAction, PolicyProcessorPipeline
+from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
+
+from lerobot_equicontact.datasets import schema
+from lerobot_equicontact.processors.steps import ReferenceNoiseStep
+
+from .configuration_gcompact import GCompactConfig
+
+
+def make_gcompact_pre_post_processors(
+    config: GCompactConfig,
+    dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
+) -> tuple[
+    PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
+    PolicyProcessorPipeline[PolicyAction, PolicyAction],
+]:
+    """The G-CompACT pre/post-processors (see module docstring) for ``config`` and ``dataset_stats``."""
+    steps = make_default_policy_processor_steps(config, dataset_stats, normalizer_device=config.device)
+    input_steps = [steps.rename_observations, steps.add_batch_dim]
+    if config.reference_noise:
+        input_steps.append(
+            ReferenceNoiseStep(
+                state_key=schema.STATE,
+                ee_pose_in_ref_key=schema.EE_POSE_IN_REF,
+                position_noise=config.reference_noise_position,
+                rotation_noise_deg=config.reference_noise_rotation_deg,
+            )
+        )
+    input_steps += [steps.to_device, steps.normalize]
+    return make_policy_processor_pipelines(input_steps, [steps.unnormalize, steps.to_cpu])

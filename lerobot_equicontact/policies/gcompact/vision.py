@@ -1,0 +1,121 @@
+"""Vision trunks of G-CompACT and the FiLM layer that conditions them on the task text.
+
+Trunks map ``(B, 3, H, W)`` images to a feature map ``z_raw`` of shape ``(B, C, H/32, W/32)``:
+
+* torchvision ResNets ("resnet18" ...), built exactly as in LeRobot's ACT (``FrozenBatchNorm2d``,
+  ``layer4`` output, optional dilation of the last stage);
+* "clip_rn50": the CLIP ResNet-50 image tower from timm (``resnet50_clip``: stem + 4 stages, 2048
+  channels). CLIP's attention-pool head is dropped: ACT consumes the spatial feature map as tokens.
+  Batch norms are frozen like ACT's. timm is an optional dependency (``lerobot[timm-dep]``).
+
+FiLM (Perez et al. 2018), per channel: ``z = beta(t) * z_raw + gamma(t)`` with ``beta, gamma``
+linear maps of the text embedding ``t``; initialised to the identity (``beta = 1, gamma = 0``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from torch import Tensor, nn
+
+from .configuration_gcompact import CLIP_RN50_TIMM_MODEL, GCompactConfig
+
+
+class TorchvisionResNetTrunk(nn.Module):
+    """LeRobot ACT's backbone: a torchvision ResNet up to ``layer4`` with frozen batch norms."""
+
+    def __init__(self, name: str, weights: str | None, dilation: bool):
+        super().__init__()
+        import torchvision
+        from torchvision.models._utils import IntermediateLayerGetter
+        from torchvision.ops.misc import FrozenBatchNorm2d
+
+        model = getattr(torchvision.models, name)(
+            replace_stride_with_dilation=[False, False, bool(dilation)], weights=weights, norm_layer=FrozenBatchNorm2d
+        )
+        self.out_channels = model.fc.in_features
+        self.body = IntermediateLayerGetter(model, return_layers={"layer4": "feature_map"})
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.body(x)["feature_map"]
+
+
+class ClipRN50Trunk(nn.Module):
+    """CLIP ResNet-50 image tower (timm ``resnet50_clip``) without its attention-pool head.
+
+    ``weights``: ``None`` (random init), a timm pretrained tag ("openai"; "DEFAULT" means "openai"),
+    or a local state-dict file (``.safetensors``/``.pth``/``.bin``) loaded through timm's own
+    ``pretrained_cfg_overlay={"file": ...}`` path (the same code that loads the Hub weights).
+    """
+
+    def __init__(self, weights: str | None):
+        super().__init__()
+        try:
+            import timm
+            from timm.layers import freeze_batch_norm_2d
+        except ImportError as err:
+            raise ImportError(
+                "`vision_backbone=clip_rn50` needs timm>=1.0: `pip install 'lerobot[timm-dep]'` "
+                "(or `pip install 'timm>=1.0'`)."
+            ) from err
+        kwargs = {}
+        name = CLIP_RN50_TIMM_MODEL
+        if weights is not None and Path(weights).suffix in (".safetensors", ".pth", ".bin", ".pt"):
+            if not Path(weights).is_file():
+                raise FileNotFoundError(f"`pretrained_backbone_weights` file {weights} does not exist.")
+            kwargs["pretrained_cfg_overlay"] = {"file": str(weights)}
+        elif weights is not None:
+            name = f"{CLIP_RN50_TIMM_MODEL}.{'openai' if weights == 'DEFAULT' else weights}"
+        model = timm.create_model(name, pretrained=weights is not None, **kwargs)
+        model.head = nn.Identity()  # attention pool + projection: unused (ACT needs the feature map)
+        self.out_channels = model.num_features
+        self.body = freeze_batch_norm_2d(model)
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.body.forward_features(x)
+
+
+def make_vision_trunk(config: GCompactConfig) -> nn.Module:
+    """The trunk named by ``config.vision_backbone``; exposes ``out_channels``."""
+    if config.vision_backbone == "clip_rn50":
+        return ClipRN50Trunk(config.pretrained_backbone_weights)
+    return TorchvisionResNetTrunk(
+        config.vision_backbone, config.pretrained_backbone_weights, config.replace_final_stride_with_dilation
+    )
+
+
+class FiLM(nn.Module):
+    """``(beta, gamma) = (W_b t + b_b, W_g t + b_g)``, each ``(B, channels)``; identity at init."""
+
+    def __init__(self, text_dim: int, channels: int):
+        super().__init__()
+        self.beta = nn.Linear(text_dim, channels)
+        self.gamma = nn.Linear(text_dim, channels)
+        for layer, bias in ((self.beta, 1.0), (self.gamma, 0.0)):
+            nn.init.zeros_(layer.weight)
+            nn.init.constant_(layer.bias, bias)
+
+    def forward(self, text_embedding: Tensor) -> tuple[Tensor, Tensor]:
+        return self.beta(text_embedding), self.gamma(text_embedding)
+
+
+class FiLMedBackbone(nn.Module):
+    """A trunk whose output is modulated by the ``(beta, gamma)`` set for the current forward pass.
+
+    It keeps ACT's backbone interface (``backbone(img)["feature_map"]``) so that ACT's forward is
+    reused unchanged; ``GCompact.forward`` sets ``modulation`` before calling it and clears it after.
+    With ``modulation`` ``None`` (FiLM disabled) it is the plain trunk.
+    """
+
+    def __init__(self, trunk: nn.Module):
+        super().__init__()
+        self.trunk = trunk
+        self.modulation: tuple[Tensor, Tensor] | None = None
+
+    def forward(self, x: Tensor) -> dict[str, Tensor]:
+        z = self.trunk(x)
+        if self.modulation is not None:
+            beta, gamma = self.modulation
+            z = beta[:, :, None, None] * z + gamma[:, :, None, None]
+        return {"feature_map": z}
