@@ -1,0 +1,26 @@
+"""The MuJoCo peg-in-hole environment, its scenario presets and the scripted expert.
+
+Importing this package is light (MuJoCo loads when an env is built)::
+
+    from lerobot_equicontact.envs import PegInHoleEnv, PRESETS, ScriptedExpert
+"""
+
+from __future__ import annotations
+
+from .presets import PRESETS, Preset, sample_platform_pose, sample_start_pose
+
+GYM_ID = "lerobot_equicontact/PegInHole-v0"
+
+__all__ = ["GYM_ID", "PRESETS", "PegInHoleEnv", "Preset", "ScriptedExpert", "sample_platform_pose", "sample_start_pose"]
+
+
+def __getattr__(name: str):
+    if name == "PegInHoleEnv":
+        from .pih_env import PegInHoleEnv
+
+        return PegInHoleEnv
+    if name == "ScriptedExpert":
+        from .expert import ScriptedExpert
+
+        return ScriptedExpert
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

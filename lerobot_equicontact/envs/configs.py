@@ -1,0 +1,110 @@
+"""LeRobot ``EnvConfig`` for the peg-in-hole env (``--env.type=equicontact_pih``) and the Gymnasium
+registration of ``lerobot_equicontact/PegInHole-v0``.
+
+Light module (imported by every LeRobot CLI through the plugin): no MuJoCo import here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.envs.configs import EnvConfig
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+from ..datasets import schema
+
+GYM_ID = "lerobot_equicontact/PegInHole-v0"
+
+if GYM_ID not in gym.registry:
+    gym.register(id=GYM_ID, entry_point="lerobot_equicontact.envs.pih_env:PegInHoleEnv", max_episode_steps=300)
+
+
+@EnvConfig.register_subclass("equicontact_pih")
+@dataclass
+class EquiContactPegInHoleEnvConfig(EnvConfig):
+    """The simulated peg-in-hole task. Fields mirror ``PegInHoleEnv``'s keyword arguments.
+
+    ``policy_frame="world"`` feeds the raw world-frame observations/actions (features below);
+    ``"ee"`` adds the env processors that convert observations to ``[GCEV, wrench]`` and the
+    policy's end-effector-frame actions back to world actions
+    (``lerobot_equicontact.processors.env_processors.make_equicontact_env_processors``).
+    """
+
+    task: str | None = "PegInHole-v0"
+    fps: int = schema.FPS
+    episode_length: int = 300
+    variant: str = "arm"  # "arm" | "floating"
+    controller: str = "gac"  # "gac" | "stiff"
+    action_type: str = "pose_gains"  # "pose_gains" (15) | "pose" (9)
+    image_size: int = 128
+    cameras: list[str] = field(default_factory=lambda: list(schema.WRIST_CAMERAS))
+    preset: str = "flat_in_dist"
+    reference: str = "ground_truth"  # "ground_truth" | "noisy"
+    reference_position_noise: float = 0.02
+    reference_rotation_noise_deg: float = 8.0
+    peg_shape: str = "square"
+    clearance: float = 0.001
+    distractors: bool = False
+    render_mode: str = "rgb_array"
+    policy_frame: str = "world"  # "world" | "ee"
+    features: dict[str, PolicyFeature] = field(default_factory=dict)
+    features_map: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.policy_frame not in ("world", "ee"):
+            raise ValueError(f"policy_frame: expected 'world' or 'ee', got {self.policy_frame!r}.")
+        if self.action_type not in ("pose_gains", "pose"):
+            raise ValueError(f"action_type: expected 'pose_gains' or 'pose', got {self.action_type!r}.")
+        action_dim = schema.WORLD_ACTION_DIM if self.action_type == "pose_gains" else schema.WORLD_POSE_DIM
+        self.features = {
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(action_dim,)),
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(schema.WORLD_POSE_DIM,)),
+            "wrench": PolicyFeature(type=FeatureType.STATE, shape=(schema.WRENCH_DIM,)),
+            "reference_pose": PolicyFeature(type=FeatureType.STATE, shape=(schema.WORLD_POSE_DIM,)),
+        }
+        self.features_map = {
+            ACTION: ACTION,
+            "agent_pos": OBS_STATE,
+            "wrench": schema.WRENCH,
+            "reference_pose": schema.REFERENCE_POSE,
+        }
+        for cam in self.cameras:
+            self.features[f"pixels/{cam}"] = PolicyFeature(type=FeatureType.VISUAL, shape=(self.image_size, self.image_size, 3))
+            self.features_map[f"pixels/{cam}"] = schema.image_key(cam)
+
+    @property
+    def package_name(self) -> str:
+        return "lerobot_equicontact"
+
+    @property
+    def gym_kwargs(self) -> dict:
+        reference = self.reference
+        return {
+            "variant": self.variant,
+            "controller": self.controller,
+            "action_type": self.action_type,
+            "image_size": self.image_size,
+            "cameras": tuple(self.cameras),
+            "preset": self.preset,
+            "reference": reference,
+            "reference_noise": (self.reference_position_noise, self.reference_rotation_noise_deg),
+            "peg_shape": self.peg_shape,
+            "clearance": self.clearance,
+            "distractors": self.distractors,
+            "render_mode": self.render_mode,
+            "max_episode_steps": self.episode_length,  # consumed by gym.make (TimeLimit); the env reads spec
+        }
+
+    def get_env_processors(self):
+        if self.policy_frame == "world":
+            return super().get_env_processors()
+        try:
+            from ..processors.env_processors import make_equicontact_env_processors
+        except ImportError as e:
+            raise NotImplementedError(
+                "policy_frame='ee' needs lerobot_equicontact.processors.env_processors."
+                "make_equicontact_env_processors, which is not available yet; use --env.policy_frame=world."
+            ) from e
+        return make_equicontact_env_processors(self)

@@ -1,0 +1,138 @@
+"""Inner pose tracking at the physics rate: operational-space control (OSC) from MuJoCo's own
+Jacobian (``mj_jacSite``) and joint-space inertia (``mj_fullM``), plus the wrist F/T read-out.
+
+OSC law (world frame, at the TCP site; ``J = [J_p; J_r]`` is ``6 x nv``)::
+
+    e      = [p_t - p ; log(R_t R^T)]                  pose error (world axes)
+    Lambda = (J M^-1 J^T)^-1                           task-space inertia
+    F      = Lambda (kp * e + kd * (V_ff - J qdot))     kd = 2 * zeta * sqrt(kp)
+    tau    = J^T F + qfrc_bias + N^T M (kp_n (q_0 - q) - kd_n qdot)
+
+with ``N^T = I - J^T Lambda J M^-1`` the dynamically consistent null-space projector (posture
+task, arm only) and ``qfrc_bias`` the gravity + Coriolis forces (gravity compensation). The law is
+equivariant: moving the target and the robot by one rigid transform moves the wrench with it
+(only the arm's joint configuration, hence ``Lambda`` and the torque limits, differ).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import geometry as geo
+
+_FULLM_NEEDS_QM: bool | None = None
+
+
+def full_inertia(mujoco, model, data, out: np.ndarray) -> np.ndarray:
+    """Dense ``M(q)`` into ``out`` for both MuJoCo 3.x (``mj_fullM(m, dst, d.qM)``) and 4.x
+    (``mj_fullM(m, d, dst)``); the signature is chosen once, not per call."""
+    global _FULLM_NEEDS_QM
+    if _FULLM_NEEDS_QM is None:
+        _FULLM_NEEDS_QM = hasattr(mujoco.MjData, "qM")
+    if _FULLM_NEEDS_QM:
+        mujoco.mj_fullM(model, out, data.qM)
+    else:
+        mujoco.mj_fullM(model, data, out)
+    return out
+
+
+@dataclass
+class OSCGains:
+    kp_pos: float = 2500.0  # s^-2 (acceleration-level; stiffness = Lambda * kp)
+    kp_rot: float = 2500.0
+    damping_ratio: float = 1.0
+    kp_null: float = 10.0
+    damping_ratio_null: float = 1.0
+
+
+class OperationalSpaceController:
+    """Torques (``nv``) that make the TCP site track a world pose and twist."""
+
+    def __init__(self, mujoco, model, site: str, gains: OSCGains | None = None, posture: bool = True):
+        self.mj = mujoco
+        self.model = model
+        self.site_id = model.site(site).id
+        self.gains = gains or OSCGains()
+        self.posture = posture
+        nv = model.nv
+        self._jac = np.zeros((6, nv))
+        self._M = np.zeros((nv, nv))
+        self.q0 = np.zeros(model.nq)
+        g = self.gains
+        self._kp = np.array([g.kp_pos] * 3 + [g.kp_rot] * 3)
+        self._kd = 2.0 * g.damping_ratio * np.sqrt(self._kp)
+        self._kd_null = 2.0 * g.damping_ratio_null * np.sqrt(g.kp_null)
+
+    def site_pose(self, data) -> np.ndarray:
+        g = np.eye(4)
+        g[:3, :3] = data.site_xmat[self.site_id].reshape(3, 3)
+        g[:3, 3] = data.site_xpos[self.site_id]
+        return g
+
+    def site_twist_world(self, data) -> np.ndarray:
+        """``[v; w]`` of the site in world axes (``J qdot``); needs a fresh ``mj_jacSite``."""
+        self.mj.mj_jacSite(self.model, data, self._jac[:3], self._jac[3:], self.site_id)
+        return self._jac @ data.qvel
+
+    def torques(self, data, g_target: np.ndarray, twist_ff_world: np.ndarray | None = None) -> np.ndarray:
+        mj, m = self.mj, self.model
+        J, M = self._jac, self._M
+        mj.mj_jacSite(m, data, J[:3], J[3:], self.site_id)
+        full_inertia(mj, m, data, M)
+        R = data.site_xmat[self.site_id].reshape(3, 3)
+        p = data.site_xpos[self.site_id]
+        with geo.checks_disabled():
+            e_r = geo.so3_log(g_target[:3, :3] @ R.T)
+        e = np.concatenate([g_target[:3, 3] - p, e_r])
+        v = J @ data.qvel
+        v_err = -v if twist_ff_world is None else twist_ff_world - v
+        MinvJt = np.linalg.solve(M, J.T)
+        Lam = np.linalg.pinv(J @ MinvJt, rcond=1e-4)
+        F = Lam @ (self._kp * e + self._kd * v_err)
+        tau = J.T @ F + data.qfrc_bias
+        if self.posture:
+            dq = self.q0 - data.qpos
+            a_null = self.gains.kp_null * dq - self._kd_null * data.qvel
+            NT = np.eye(m.nv) - J.T @ Lam @ MinvJt.T
+            tau = tau + NT @ (M @ a_null)
+        return tau
+
+
+class WristForceTorque:
+    """External wrench on the tool from the flange F/T sensor, gravity-compensated, at the TCP.
+
+    MuJoCo's ``force``/``torque`` sensors give the wrench ``(f_s, m_s)`` that the flange exerts on
+    the tool subtree, in the sensor-site frame. With ``m`` the subtree mass, ``r`` its centre of
+    mass in the site frame and ``g`` gravity, the environment's wrench on the tool is (quasi-static)
+
+        f_ext = -R^T m g - f_s,   m_ext = r x (-R^T m g) - m_s     (site frame),
+
+    then moved to the TCP with :func:`geometry.act_on_wrench` (``F_tcp = Ad_{g_site,tcp}^T F_site``).
+    Inertial loads during acceleration remain in the signal, as on a real sensor.
+    """
+
+    def __init__(self, mujoco, model, tool_body: str = "tool", site: str = "ft_site", tcp_site: str = "tcp"):
+        self.model = model
+        self.body_id = model.body(tool_body).id
+        self.site_id = model.site(site).id
+        self.mass = float(model.body_subtreemass[self.body_id])
+        fs, ts = model.sensor("ft_force"), model.sensor("ft_torque")
+        self._fa, self._ta = int(fs.adr[0]), int(ts.adr[0])
+        tcp_in_site = np.eye(4)
+        tcp_in_site[:3, 3] = model.site_pos[model.site(tcp_site).id] - model.site_pos[self.site_id]
+        with geo.checks_disabled():
+            self._site_in_tcp = geo.se3_inverse(tcp_in_site)
+
+    def raw(self, data) -> np.ndarray:
+        return np.concatenate([data.sensordata[self._fa : self._fa + 3], data.sensordata[self._ta : self._ta + 3]])
+
+    def external_wrench_tcp(self, data) -> np.ndarray:
+        R = data.site_xmat[self.site_id].reshape(3, 3)
+        w_site = -R.T @ (self.mass * self.model.opt.gravity)
+        r = R.T @ (data.subtree_com[self.body_id] - data.site_xpos[self.site_id])
+        raw = self.raw(data)
+        F_site = np.concatenate([w_site - raw[:3], np.cross(r, w_site) - raw[3:]])
+        with geo.checks_disabled():
+            return geo.act_on_wrench(self._site_in_tcp, F_site)

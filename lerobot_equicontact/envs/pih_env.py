@@ -1,0 +1,508 @@
+"""``PegInHoleEnv``: the simulated counterpart of the paper's peg-in-hole setup.
+
+Control stack (the paper's architecture, at its rates):
+
+* env / policy step at 30 Hz: the action is a world-frame desired pose ``g_d`` and 6 gains;
+* outer loop at 200 Hz: geometric admittance control (:mod:`lerobot_equicontact.control`) on the
+  admittance state ``(g_a, V_a)`` driven by the measured wrist wrench (``controller="gac"``), or
+  ``g_d`` itself (``controller="stiff"``, with a contact-force safety stop);
+* inner loop at the physics rate (600 Hz): operational-space torque control tracking
+  ``(g_a, V_a)`` (:mod:`.inner_control`).
+
+See ``docs/env.md`` for frames, observation/action layouts, success and failure definitions.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from .. import geometry as geo
+from ..control import GACParams, GainMode, GeometricAdmittanceController, gains_for
+from ..prompts import PIH_PLACE_PROMPTS
+from ..reference.base import ReferenceProvider, SceneObservation
+from . import scene as sc
+from .presets import PRESETS, sample_platform_pose, sample_start_pose
+
+CONTROL_FPS = 30
+GAC_RATE_HZ = 200
+SUBSTEPS = round(1.0 / (CONTROL_FPS * sc.PHYSICS_DT))  # 20 physics steps per env step
+GAC_EVERY = round(1.0 / (GAC_RATE_HZ * sc.PHYSICS_DT))  # GAC update every 3 physics steps
+
+#: Virtual inertia of the admittance law in MuJoCo (8 kg, 1 kg m^2) and damping factor 6 (so
+#: that ``K_d = 6 sqrt(K)`` gives a linear damping ratio ~1.06); lighter inertias chatter in
+#: contact against MuJoCo's stiff contacts (shared notes: 2 kg chattered, >= 5 kg was stable).
+SIM_GAC_PARAMS = GACParams(mass=np.array([8.0, 8.0, 8.0, 1.0, 1.0, 1.0]), damping_factor=6.0, dt=1.0 / GAC_RATE_HZ, max_twist=1.0)
+
+#: World workspace accepted for commanded positions (metres); the Panda base is at the origin.
+WORKSPACE_LOW = np.array([-1.0, -1.0, -0.3])
+WORKSPACE_HIGH = np.array([1.2, 1.0, 1.4])
+GAIN_LOW = 10.0
+GAIN_HIGH_LINEAR = 1.0e4
+SUCCESS_DEPTH_FRACTION = 0.8
+SUCCESS_HOLD_S = 0.2
+ENTERED_DEPTH = 0.002  # the tip counts as "in the hole" below this depth (jam vs timeout)
+
+
+def max_stable_gain(mass: float, damping_factor: float, dt: float, margin: float = 0.9) -> float:
+    """Largest stiffness ``K`` for which the discrete GAC law (semi-implicit Euler) is stable.
+
+    Per axis, with ``a = dt K_d / M`` (``K_d = f sqrt(K)``) and ``b = dt^2 K / M``, the Jury
+    conditions of ``V+ = V + dt/M (-K e - K_d V), e+ = e + dt V+`` are ``0 < a < 2`` and
+    ``2a + b < 4``; we keep ``margin`` of that boundary.
+    """
+    lo, hi = 1.0, 1.0e7
+    for _ in range(80):
+        K = math.sqrt(lo * hi)
+        a, b = dt * damping_factor * math.sqrt(K) / mass, dt * dt * K / mass
+        if a < 2 * margin and 2 * a + b < 4 * margin:
+            lo = K
+        else:
+            hi = K
+    return lo
+
+
+class PegInHoleEnv(gym.Env):
+    """Peg-in-hole with a torque-controlled Panda (``variant="arm"``) or a floating tool.
+
+    Observations: ``agent_pos`` (9, world TCP pose ``[p, rot6d]``), ``wrench`` (6, TCP frame,
+    gravity-compensated ``[f; m]``), ``reference_pose`` (9, provider's hole frame), and
+    ``pixels`` ``{camera: (H, W, 3) uint8}`` when cameras are enabled.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_FPS}
+
+    def __init__(
+        self,
+        variant: str = "arm",
+        controller: str = "gac",
+        action_type: str = "pose_gains",
+        fixed_gains: Any = None,
+        image_size: int = 128,
+        cameras: tuple[str, ...] | list[str] = ("wrist_left", "wrist_right"),
+        preset: str = "flat_in_dist",
+        reference: str | ReferenceProvider = "ground_truth",
+        peg_shape: str = "square",
+        clearance: float = 0.001,
+        distractors: bool = False,
+        max_episode_steps: int = 300,
+        render_mode: str | None = "rgb_array",
+        render_size: int = 256,
+        wrench_noise_std: float = 0.0,
+        safety_force_limit: float = 30.0,
+        gac_params: GACParams | None = None,
+        reference_noise: tuple[float, float] = (0.02, 8.0),
+    ):
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        import mujoco
+
+        self._mj = mujoco
+        if variant not in ("arm", "floating"):
+            raise ValueError(f"variant: expected 'arm' or 'floating', got {variant!r}.")
+        if controller not in ("gac", "stiff"):
+            raise ValueError(f"controller: expected 'gac' or 'stiff', got {controller!r}.")
+        if action_type not in ("pose_gains", "pose"):
+            raise ValueError(f"action_type: expected 'pose_gains' (15) or 'pose' (9), got {action_type!r}.")
+        if preset not in PRESETS:
+            raise ValueError(f"preset: unknown {preset!r}; choose one of {sorted(PRESETS)}.")
+        cameras = tuple(cameras)
+        allowed = sc.WRIST_CAMERAS + sc.EXTERNAL_CAMERAS
+        for cam in cameras:
+            if cam not in allowed:
+                raise ValueError(f"cameras: unknown camera {cam!r}; choose from {allowed}.")
+        if not (16 <= int(image_size) <= 640):
+            raise ValueError(f"image_size: expected 16..640 pixels, got {image_size!r}.")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode: only 'rgb_array' (or None) is supported, got {render_mode!r}.")
+        if int(max_episode_steps) < 1:
+            raise ValueError(f"max_episode_steps: expected >= 1, got {max_episode_steps!r}.")
+        self.variant, self.controller, self.action_type = variant, controller, action_type
+        self.cameras, self.image_size, self.render_mode = cameras, int(image_size), render_mode
+        self.render_size = int(render_size)
+        self.preset, self.peg_shape, self.clearance = preset, peg_shape, float(clearance)
+        self.max_episode_steps = int(max_episode_steps)
+        self._max_episode_steps = self.max_episode_steps  # read by lerobot-eval through env.call
+        self.wrench_noise_std = float(wrench_noise_std)
+        self.safety_force_limit = float(safety_force_limit)
+        self.task_description = PIH_PLACE_PROMPTS[0]
+        self.task = "peg_in_hole"
+
+        self.spec_scene = sc.SceneSpec(variant=variant, peg_shape=peg_shape, clearance=self.clearance,
+                                       distractors=bool(distractors), offscreen_size=max(640, self.render_size, self.image_size))
+        self.model = mujoco.MjModel.from_xml_string(sc.build_mjcf(self.spec_scene))
+        self.data = mujoco.MjData(self.model)
+        self._scratch = mujoco.MjData(self.model)
+
+        from .inner_control import OperationalSpaceController, WristForceTorque
+
+        self.osc = OperationalSpaceController(mujoco, self.model, "tcp", posture=(variant == "arm"))
+        self.ft = WristForceTorque(mujoco, self.model)
+        self.gac_params = gac_params or SIM_GAC_PARAMS
+        self.gac = GeometricAdmittanceController(self.gac_params, validate=False)
+        self._tcp_id = self.model.site("tcp").id
+        self._platform_mocap = int(self.model.body("platform").mocapid[0])
+        self._distractor_mocap = [int(self.model.body(f"distractor{i}").mocapid[0])
+                                  for i in range(self.spec_scene.n_distractors)] if distractors else []
+        self._tcp_in_flange = geo.make_pose(np.eye(3), np.array([0.0, 0.0, sc.TOOL_TCP_OFFSET]))
+
+        # gains: bounds from the discrete stability of the admittance law
+        M = np.diag(self.gac_params.mass_matrix())
+        self.gain_high = np.array([
+            min(GAIN_HIGH_LINEAR, max_stable_gain(M[i], self.gac_params.damping_factor, self.gac_params.dt))
+            for i in range(6)
+        ])
+        self.gain_low = np.full(6, GAIN_LOW)
+        self.fixed_gains = self._check_gains(gains_for(GainMode.HIGH) if fixed_gains is None else fixed_gains, "fixed_gains")
+
+        self.reference_provider = self._make_reference(reference, reference_noise)
+
+        # spaces
+        pose_low = np.concatenate([WORKSPACE_LOW, -np.ones(6)]).astype(np.float32)
+        pose_high = np.concatenate([WORKSPACE_HIGH, np.ones(6)]).astype(np.float32)
+        if action_type == "pose_gains":
+            self.action_space = gym.spaces.Box(np.concatenate([pose_low, self.gain_low]).astype(np.float32),
+                                               np.concatenate([pose_high, self.gain_high]).astype(np.float32), dtype=np.float32)
+        else:
+            self.action_space = gym.spaces.Box(pose_low, pose_high, dtype=np.float32)
+        obs = {
+            "agent_pos": gym.spaces.Box(-np.inf, np.inf, (9,), np.float32),
+            "wrench": gym.spaces.Box(-np.inf, np.inf, (6,), np.float32),
+            "reference_pose": gym.spaces.Box(-np.inf, np.inf, (9,), np.float32),
+        }
+        if cameras:
+            obs["pixels"] = gym.spaces.Dict({
+                c: gym.spaces.Box(0, 255, (self.image_size, self.image_size, 3), np.uint8) for c in cameras
+            })
+        self.observation_space = gym.spaces.Dict(obs)
+
+        self._renderers: dict[tuple, Any] = {}
+        self.platform_pose = PRESETS[preset].platform_pose
+        self.start_pose = np.eye(4)
+        self.reference_pose = self.platform_pose.copy()
+        self._g_adm = np.eye(4)
+        self._V_adm = np.zeros(6)
+        self._steps = 0
+        self._success_count = 0
+        self._needs_reset = True
+
+    # ------------------------------------------------------------------ configuration helpers
+    def _make_reference(self, reference, noise) -> ReferenceProvider:
+        from ..reference.ground_truth import GroundTruthReference, NoisyGroundTruthReference
+
+        if isinstance(reference, ReferenceProvider):
+            return reference
+        if reference == "ground_truth":
+            return GroundTruthReference()
+        if reference == "noisy":
+            return NoisyGroundTruthReference(position_noise=noise[0], rotation_noise_deg=noise[1])
+        raise ValueError(f"reference: expected 'ground_truth', 'noisy' or a ReferenceProvider, got {reference!r}.")
+
+    def _check_gains(self, gains, name="action gains") -> np.ndarray:
+        g = np.asarray(gains, dtype=np.float64)
+        if g.shape != (6,):
+            raise ValueError(f"{name}: expected 6 gains (Kp xyz N/m, KR xyz N m/rad), got shape {g.shape}.")
+        if not np.all(np.isfinite(g)):
+            raise ValueError(f"{name}: contains NaN or Inf: {g}.")
+        bad = (g < self.gain_low) | (g > self.gain_high)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise ValueError(
+                f"{name}: gain {i} = {g[i]:g} is outside [{self.gain_low[i]:g}, {self.gain_high[i]:.4g}] "
+                "(upper bound: stability of the 200 Hz admittance law with the env's virtual inertia). "
+                "Gains are linear stiffnesses; decode log10 gains with control.decode_gains first."
+            )
+        return g
+
+    def parse_action(self, action) -> tuple[np.ndarray, np.ndarray]:
+        """Validate an action and return ``(g_d (4x4), gains (6,))``; raises ``ValueError``."""
+        a = np.asarray(action, dtype=np.float64)
+        n = 15 if self.action_type == "pose_gains" else 9
+        if a.shape != (n,):
+            layout = "[p(3), rot6d(6), gains(6)]" if n == 15 else "[p(3), rot6d(6)]"
+            raise ValueError(f"action: expected shape ({n},) = {layout} for action_type={self.action_type!r}, got {a.shape}.")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action: contains NaN or Inf at indices {np.flatnonzero(~np.isfinite(a)).tolist()}.")
+        p = a[:3]
+        if np.any(p < WORKSPACE_LOW) or np.any(p > WORKSPACE_HIGH):
+            raise ValueError(f"action position {p.round(3).tolist()} m is outside the workspace box {WORKSPACE_LOW.tolist()}..{WORKSPACE_HIGH.tolist()} (world frame).")
+        c1, c2 = a[3:6], a[6:9]
+        n1, n2 = np.linalg.norm(c1), np.linalg.norm(c2)
+        if n1 < 1e-3 or n2 < 1e-3 or abs(c1 @ c2) / (n1 * n2) > 0.99:
+            raise ValueError("action rot6d: the two columns are (near) zero or (near) parallel, so no rotation is "
+                             f"defined (got {a[3:9].round(4).tolist()}); send the first two columns of R.")
+        with geo.checks_disabled():
+            g_d = geo.make_pose(geo.rot6d_to_matrix(a[3:9]), p)
+        gains = self._check_gains(a[9:]) if n == 15 else self.fixed_gains
+        return g_d, gains
+
+    # ------------------------------------------------------------------ state access
+    def ee_pose(self) -> np.ndarray:
+        """World pose of the TCP (peg tip) frame."""
+        return self.osc.site_pose(self.data)
+
+    def ee_pose_in_hole(self) -> np.ndarray:
+        with geo.checks_disabled():
+            return geo.se3_inverse(self.platform_pose) @ self.ee_pose()
+
+    def external_wrench(self) -> np.ndarray:
+        return self.ft.external_wrench_tcp(self.data)
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        # keys starting with "lerobot_" are LeRobot's own markers (e.g. "lerobot_new_rollout")
+        unknown = {k for k in options if not str(k).startswith("lerobot_")} - {"preset", "platform_pose", "start_pose"}
+        if unknown:
+            raise ValueError(f"reset options: unknown keys {sorted(unknown)}; use 'preset', 'platform_pose', 'start_pose'.")
+        mj, m, d = self._mj, self.model, self.data
+        preset = options.get("preset", self.preset)
+        random_platform = False
+        if "platform_pose" in options:
+            platform = np.asarray(options["platform_pose"], dtype=np.float64)
+            geo.check_pose(platform, "options['platform_pose']")
+        elif preset == "random":
+            random_platform = True
+            platform = sample_platform_pose(self.np_random)
+        elif preset in PRESETS:
+            platform = PRESETS[preset].platform_pose
+        else:
+            raise ValueError(f"options['preset']: unknown {preset!r}; choose one of {sorted(PRESETS) + ['random']}.")
+        if "start_pose" in options:
+            start = np.asarray(options["start_pose"], dtype=np.float64)
+            geo.check_pose(start, "options['start_pose']")
+        else:
+            start = sample_start_pose(self.np_random)
+
+        mj.mj_resetData(m, d)
+        for attempt in range(60 if random_platform else 1):
+            try:
+                self._place(platform, start)
+                break
+            except ValueError:
+                if not random_platform or attempt == 59:
+                    raise
+                platform = sample_platform_pose(self.np_random)
+        mj.mj_forward(m, d)
+        self._g_adm = self.ee_pose()
+        self._V_adm = np.zeros(6)
+        self.gac.reset()
+        self._steps = 0
+        self._success_count = 0
+        self._needs_reset = False
+        self._max_depth = -np.inf
+        self._max_force = 0.0
+
+        self.reference_provider.reset(int(self.np_random.integers(2**31)))
+        scene = SceneObservation(true_pose=self.platform_pose.copy(), nominal_pose=self.platform_pose.copy())
+        if self.reference_provider.needs_point_cloud:
+            scene.points, scene.colors = self.point_cloud(segment=False)
+        self.reference_pose = np.asarray(self.reference_provider.estimate(scene).pose, dtype=np.float64)
+        return self._get_obs(), self._info(None)
+
+    def _place(self, platform: np.ndarray, start: np.ndarray) -> None:
+        """Move the platform (mocap) and put the robot at ``platform @ start``; raise if unreachable."""
+        mj, m, d = self._mj, self.model, self.data
+        q = geo.matrix_to_quat(platform[:3, :3])
+        d.mocap_pos[self._platform_mocap] = platform[:3, 3]
+        d.mocap_quat[self._platform_mocap] = [q[3], q[0], q[1], q[2]]
+        for k, mid in enumerate(self._distractor_mocap):
+            ang = self.np_random.uniform(0, 2 * np.pi)
+            rad = self.np_random.uniform(0.13, 0.25)
+            local = geo.make_pose(geo.rot_z(self.np_random.uniform(0, 2 * np.pi)),
+                                  np.array([rad * np.cos(ang), rad * np.sin(ang), -0.03]))
+            gw = platform @ local
+            qd = geo.matrix_to_quat(gw[:3, :3])
+            d.mocap_pos[mid] = gw[:3, 3]
+            d.mocap_quat[mid] = [qd[3], qd[0], qd[1], qd[2]]
+        g0 = platform @ start
+        if np.any(g0[:3, 3] < WORKSPACE_LOW) or np.any(g0[:3, 3] > WORKSPACE_HIGH):
+            raise ValueError(f"start pose at {g0[:3, 3].round(3).tolist()} m is outside the workspace box; move the platform.")
+        if self.variant == "floating":
+            with geo.checks_disabled():
+                flange = g0 @ geo.se3_inverse(self._tcp_in_flange)
+            qf = geo.matrix_to_quat(flange[:3, :3])
+            d.qpos[:3] = flange[:3, 3]
+            d.qpos[3:7] = [qf[3], qf[0], qf[1], qf[2]]
+        else:
+            from .ik import solve_ik
+
+            rng = np.random.default_rng(0)  # fixed seeds: the IK solution must not depend on the episode RNG
+            seeds = [sc.PANDA_HOME] + [rng.uniform(sc.PANDA_Q_MIN, sc.PANDA_Q_MAX) for _ in range(10)]
+            q_start, info = solve_ik(mj, m, self._scratch, self._tcp_id, g0, seeds, sc.PANDA_Q_MIN, sc.PANDA_Q_MAX)
+            if q_start is None:
+                raise ValueError(
+                    f"start pose unreachable by the Panda (best IK residual {info['pos_err'] * 1000:.1f} mm, "
+                    f"{np.rad2deg(info['rot_err']):.1f} deg, sigma_min {info['sigma_min']:.3f}); "
+                    "choose a platform_pose/start_pose inside the arm's workspace (see PRESETS)."
+                )
+            inserted = platform @ geo.make_pose(np.eye(3), np.array([0.0, 0.0, sc.HOLE_DEPTH]))
+            q_in, info = solve_ik(mj, m, self._scratch, self._tcp_id, inserted, [q_start] + seeds[1:4], sc.PANDA_Q_MIN, sc.PANDA_Q_MAX)
+            if q_in is None:
+                raise ValueError(
+                    "the inserted pose (peg at the bottom of the hole) is unreachable by the Panda for this "
+                    f"platform_pose (IK residual {info['pos_err'] * 1000:.1f} mm, sigma_min {info['sigma_min']:.3f})."
+                )
+            d.qpos[:7] = q_start
+            self.osc.q0 = q_start.copy()
+        d.qvel[:] = 0.0
+        self.platform_pose = platform.copy()
+        self.start_pose = start.copy()
+
+    # ------------------------------------------------------------------ step
+    def step(self, action):
+        if self._needs_reset:
+            raise RuntimeError("PegInHoleEnv.step called before reset() (or after the episode ended).")
+        g_d, gains = self.parse_action(action)
+        mj, m, d = self._mj, self.model, self.data
+        safety = False
+        twist_w = np.zeros(6)
+        g_cmd = g_d
+        for k in range(SUBSTEPS):
+            if k % GAC_EVERY == 0:
+                F = self.ft.external_wrench_tcp(d)
+                self._max_force = max(self._max_force, float(np.linalg.norm(F[:3])))
+                if self.controller == "gac":
+                    with geo.checks_disabled():
+                        # wrench measured at the actual TCP, expressed at the admittance frame
+                        F_a = geo.act_on_wrench(geo.se3_inverse(self._g_adm) @ self.ee_pose(), F)
+                        self._g_adm = self.gac.step(self._g_adm, self._V_adm, F_a, g_d, gains)
+                    self._V_adm = self.gac.last_twist
+                    R = self._g_adm[:3, :3]
+                    twist_w = np.concatenate([R @ self._V_adm[:3], R @ self._V_adm[3:]])
+                    g_cmd = self._g_adm
+                elif np.linalg.norm(F[:3]) > self.safety_force_limit:
+                    safety = True
+                    break
+            tau = self.osc.torques(d, g_cmd, twist_w)
+            if self.variant == "arm":
+                d.ctrl[:] = tau
+            else:
+                d.qfrc_applied[:] = tau
+            mj.mj_step(m, d)
+        mj.mj_forward(m, d)
+        self._steps += 1
+
+        depth, lateral = self._tip_in_hole()
+        self._max_depth = max(self._max_depth, depth)
+        inserted = depth >= SUCCESS_DEPTH_FRACTION * sc.HOLE_DEPTH and lateral <= self.lateral_tolerance
+        self._success_count = self._success_count + 1 if inserted else 0
+        success = self._success_count >= math.ceil(SUCCESS_HOLD_S * CONTROL_FPS)
+        limit = self.max_episode_steps
+        if self.spec is not None and self.spec.max_episode_steps:
+            limit = int(self.spec.max_episode_steps)
+        truncated = (not success) and (not safety) and self._steps >= limit
+        terminated = bool(success or safety)
+        reason = None
+        if safety:
+            reason = "safety_stop"
+        elif truncated:
+            reason = "jam" if depth > ENTERED_DEPTH else "timeout"
+        if terminated or truncated:
+            self._needs_reset = True
+        return self._get_obs(), float(success), terminated, bool(truncated), self._info(reason, success, depth, lateral)
+
+    @property
+    def lateral_tolerance(self) -> float:
+        """Tip within the hole's lateral play plus 0.5 mm of contact compliance."""
+        return self.clearance / 2 + 0.0005
+
+    def _tip_in_hole(self) -> tuple[float, float]:
+        p = self.ee_pose_in_hole()[:3, 3]
+        return float(p[2]), float(np.hypot(p[0], p[1]))
+
+    # ------------------------------------------------------------------ observation
+    def _get_obs(self) -> dict:
+        with geo.checks_disabled():
+            agent_pos = geo.pose_to_pos_rot6d(self.ee_pose())
+            ref = geo.pose_to_pos_rot6d(self.reference_pose)
+        wrench = self.external_wrench()
+        if self.wrench_noise_std > 0:
+            wrench = wrench + self.np_random.normal(0.0, self.wrench_noise_std, 6)
+        obs = {"agent_pos": agent_pos.astype(np.float32), "wrench": wrench.astype(np.float32),
+               "reference_pose": ref.astype(np.float32)}
+        if self.cameras:
+            obs["pixels"] = {c: self._render_camera(c, self.image_size) for c in self.cameras}
+        return obs
+
+    def _info(self, reason, success=False, depth=None, lateral=None) -> dict:
+        if depth is None:
+            depth, lateral = self._tip_in_hole()
+        return {
+            "is_success": bool(success),
+            "failure_reason": reason,
+            "platform_pose": self.platform_pose.copy(),
+            "start_pose": self.start_pose.copy(),
+            "ee_pose": self.ee_pose(),
+            "tip_depth": depth,
+            "tip_lateral_error": lateral,
+            "max_force": self._max_force if hasattr(self, "_max_force") else 0.0,
+            "commanded_pose": self._g_adm.copy(),
+        }
+
+    # ------------------------------------------------------------------ rendering
+    def _renderer(self, size: int, kind: str = "rgb"):
+        key = (size, kind)
+        if key not in self._renderers:
+            r = self._mj.Renderer(self.model, size, size)
+            if kind == "depth":
+                r.enable_depth_rendering()
+            elif kind == "seg":
+                r.enable_segmentation_rendering()
+            self._renderers[key] = r
+        return self._renderers[key]
+
+    def _render_camera(self, camera: str, size: int) -> np.ndarray:
+        r = self._renderer(size)
+        r.update_scene(self.data, camera=camera)
+        return r.render().copy()
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        return self._render_camera(sc.RENDER_CAMERA, self.render_size)
+
+    def point_cloud(self, segment: bool = True, size: int = 128, cameras=sc.EXTERNAL_CAMERAS):
+        """World-frame points ``(N, 3)`` and colours ``(N, 3)`` in [0, 1] from the external depth
+        cameras. ``segment=True`` keeps only the platform (board, hole, tape) pixels.
+
+        Pixel ``(u, v)`` with metric depth ``d`` maps to the camera point
+        ``((u + 0.5 - W/2) d / f, -(v + 0.5 - H/2) d / f, -d)``, ``f = H / (2 tan(fovy / 2))``
+        (MuJoCo cameras look along their ``-z``), then to the world by the camera pose.
+        """
+        pts, cols = [], []
+        platform_body = self.model.body("platform").id
+        for cam in cameras:
+            cid = self.model.camera(cam).id
+            depth_r, rgb_r = self._renderer(size, "depth"), self._renderer(size)
+            depth_r.update_scene(self.data, camera=cam)
+            depth = depth_r.render().copy()
+            rgb_r.update_scene(self.data, camera=cam)
+            rgb = rgb_r.render().astype(np.float32) / 255.0
+            f = 0.5 * size / math.tan(math.radians(self.model.cam_fovy[cid]) / 2)
+            v, u = np.mgrid[0:size, 0:size]
+            mask = depth < 0.99 * self.model.vis.map.zfar * self.model.stat.extent
+            if segment:
+                seg_r = self._renderer(size, "seg")
+                seg_r.update_scene(self.data, camera=cam)
+                seg = seg_r.render()
+                geom_ids = seg[..., 0]
+                is_geom = seg[..., 1] == int(self._mj.mjtObj.mjOBJ_GEOM)
+                body = np.where(is_geom & (geom_ids >= 0), self.model.geom_bodyid[np.clip(geom_ids, 0, None)], -1)
+                mask &= body == platform_body
+            dd = depth[mask]
+            p_cam = np.stack([(u[mask] + 0.5 - size / 2) * dd / f, -(v[mask] + 0.5 - size / 2) * dd / f, -dd], -1)
+            g_cam = geo.make_pose(self.data.cam_xmat[cid].reshape(3, 3).copy(), self.data.cam_xpos[cid].copy())
+            with geo.checks_disabled():
+                pts.append(geo.transform_points(g_cam, p_cam))
+            cols.append(rgb[mask])
+        return np.concatenate(pts, 0), np.concatenate(cols, 0)
+
+    def close(self):
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
