@@ -12,6 +12,7 @@ import sys
 
 SUBCOMMAND_MODULES: list[str] = [
     "lerobot_equicontact.cli.info",
+    "lerobot_equicontact.cli.convert",
 ]
 
 DESCRIPTION = """\

@@ -1,0 +1,74 @@
+"""``lerobot-equicontact convert``: world-frame LeRobotDataset -> end-effector-frame LeRobotDataset."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "convert",
+        help="convert a world-frame dataset into a left-invariant end-effector-frame one",
+        description=(
+            "Read a world-frame LeRobotDataset (observation.state = EE pose [p, rot6d], observation.wrench, "
+            "observation.reference_pose, action = desired pose + 6 gains) and write a NEW v3.0 dataset with "
+            "observation.state = [GCEV, wrench] (12), observation.ee_pose_in_ref (9) and action = "
+            "[g^-1 g_d as (p, rotvec), log10 gains] (12). Videos are copied without re-encoding; stats are "
+            "recomputed; the source is left untouched. Joint-space sources: pass --urdf and --ee-frame."
+        ),
+    )
+    p.add_argument("--repo-id", required=True, help="source dataset repo id (local or on the Hub)")
+    p.add_argument("--root", default=None, help="source dataset root directory (omit to use the Hub cache)")
+    p.add_argument("--output-repo-id", required=True, help="repo id of the converted dataset")
+    p.add_argument("--output-root", default=None, help="where to write it (default $HF_LEROBOT_HOME/<output-repo-id>)")
+    p.add_argument("--push-to-hub", action="store_true", help="upload the converted dataset")
+    p.add_argument("--private", action="store_true", help="with --push-to-hub: create a private repo")
+    p.add_argument("--any-fps", action="store_true", help="accept a source fps other than the project's 30 Hz")
+    j = p.add_argument_group("joint-space sources (forward kinematics with pinocchio)")
+    j.add_argument("--urdf", default=None, help="URDF of the arm whose joint positions the dataset stores")
+    j.add_argument("--ee-frame", default=None, help="name of the end-effector frame in the URDF")
+    j.add_argument("--joint-key", default="observation.state", help="feature holding the joint positions")
+    j.add_argument("--action-joint-key", default="action", help="feature holding the commanded joint positions")
+    j.add_argument(
+        "--reference-pose",
+        default=None,
+        help="fixed reference frame 'x,y,z,rx,ry,rz' (m, rotvec rad) when the source has no observation.reference_pose",
+    )
+    j.add_argument(
+        "--gains",
+        default="1000,1000,1000,1000,1000,1000",
+        help="6 constant linear gains for joint-space sources without gains (default: the paper's high mode)",
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..datasets import schema
+    from ..datasets.convert import convert_dataset
+
+    transform = None
+    if args.urdf or args.ee_frame:
+        if not (args.urdf and args.ee_frame):
+            raise SystemExit("convert: --urdf and --ee-frame go together (the arm model and its end-effector frame).")
+        from ..datasets.joint_space import JointSpaceSource
+
+        transform = JointSpaceSource.from_cli(
+            urdf=args.urdf,
+            ee_frame=args.ee_frame,
+            joint_key=args.joint_key,
+            action_joint_key=args.action_joint_key,
+            reference_pose=args.reference_pose,
+            gains=args.gains,
+        )
+    result = convert_dataset(
+        repo_id=args.repo_id,
+        root=args.root,
+        output_repo_id=args.output_repo_id,
+        output_root=args.output_root,
+        expected_fps=None if args.any_fps else schema.FPS,
+        push_to_hub=args.push_to_hub,
+        private=args.private,
+        source_transform=transform,
+    )
+    print(f"converted {result.num_episodes} episodes / {result.num_frames} frames -> {result.root}")
+    return 0

@@ -1,0 +1,328 @@
+"""World-frame -> end-effector-frame LeRobotDataset converter (``lerobot-equicontact convert``).
+
+Reads a world-frame dataset (schema in :mod:`.schema`) and writes a **new** v3.0 dataset in which
+
+* ``observation.state``     = ``[GCEV(g, g_ref), wrench]`` (12),
+* ``observation.ee_pose_in_ref`` = ``g_ref^-1 g`` as ``[p, rot6d]`` (9),
+* ``action``                = ``[pos_rotvec(g^-1 g_d), log10 K]`` (12, per-step convention),
+
+``observation.reference_pose`` and ``observation.wrench`` are dropped (folded into the state),
+every other feature (cameras, extra vectors) is carried over unchanged. Only the frame-level
+numbers are recomputed (:mod:`lerobot_equicontact.processors.frames`): the data parquet files are
+rewritten column-wise with pyarrow, per-episode and global stats are recomputed for the changed
+features with LeRobot's ``compute_episode_stats``/``aggregate_stats``, camera videos are copied
+byte for byte (no re-encoding), tasks and episode metadata are kept. The output is assembled in a
+hidden temporary directory next to the destination, opened with ``LeRobotDataset`` as a check,
+and only then moved into place — an interrupted or failed conversion leaves nothing that looks
+like a dataset. The source is never written to.
+
+Only the per-step action convention can be converted offline: the chunk-relative one depends on
+which frame starts a chunk, which is a training-time choice.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import geometry as geo
+from ..processors import frames
+from ..processors.frames import ActionConvention
+from . import schema
+
+logger = logging.getLogger(__name__)
+
+GCEV_NAMES = ["e_px", "e_py", "e_pz", "e_rx", "e_ry", "e_rz"]
+WRENCH_NAMES = ["fx", "fy", "fz", "mx", "my", "mz"]
+POSE9_NAMES = ["x", "y", "z", "r11", "r21", "r31", "r12", "r22", "r32"]
+EE_ACTION_NAMES = ["x", "y", "z", "rx", "ry", "rz", "log_kp_x", "log_kp_y", "log_kp_z", "log_kr_x", "log_kr_y", "log_kr_z"]
+
+#: World features consumed by the conversion (and their expected trailing shape).
+REQUIRED_WORLD_FEATURES: dict[str, int] = {
+    schema.STATE: schema.WORLD_POSE_DIM,
+    schema.REFERENCE_POSE: schema.WORLD_POSE_DIM,
+    schema.WRENCH: schema.WRENCH_DIM,
+    schema.ACTION: schema.WORLD_ACTION_DIM,
+}
+
+
+class DatasetConversionError(ValueError):
+    """The source dataset cannot be converted; the message names the feature and the fix."""
+
+
+@dataclass
+class ConversionResult:
+    root: Path
+    repo_id: str
+    num_episodes: int
+    num_frames: int
+
+
+def ee_features(src_features: dict[str, dict]) -> dict[str, dict]:
+    """Feature spec of the converted dataset, given the source's (order kept, world keys replaced)."""
+    out: dict[str, dict] = {}
+    for key, ft in src_features.items():
+        if key in (schema.REFERENCE_POSE, schema.WRENCH):
+            continue
+        if key == schema.STATE:
+            out[key] = {"dtype": "float32", "shape": [schema.EE_STATE_DIM], "names": GCEV_NAMES + WRENCH_NAMES}
+            out[schema.EE_POSE_IN_REF] = {"dtype": "float32", "shape": [schema.WORLD_POSE_DIM], "names": POSE9_NAMES}
+        elif key == schema.ACTION:
+            out[key] = {"dtype": "float32", "shape": [schema.EE_ACTION_DIM], "names": EE_ACTION_NAMES}
+        else:
+            out[key] = json.loads(json.dumps(ft))
+    return out
+
+
+def validate_world_features(features: dict[str, dict], fps: int, expected_fps: int | None) -> None:
+    """Raise :class:`DatasetConversionError` naming what is missing or malformed."""
+    missing = [k for k in REQUIRED_WORLD_FEATURES if k not in features]
+    if missing:
+        raise DatasetConversionError(
+            f"source dataset lacks the world-frame feature(s) {missing}. A world-frame EquiContact dataset "
+            f"needs {', '.join(f'{k} ({d})' for k, d in REQUIRED_WORLD_FEATURES.items())}; see "
+            "lerobot_equicontact/datasets/schema.py (joint-space datasets: pass --urdf and --ee-frame)."
+        )
+    for key, dim in REQUIRED_WORLD_FEATURES.items():
+        shape = tuple(features[key]["shape"])
+        if shape != (dim,):
+            raise DatasetConversionError(
+                f"{key}: expected shape ({dim},) in the world-frame schema, the source has {shape}."
+                + (" It looks already converted to the end-effector frame." if key == schema.STATE and shape == (12,) else "")
+            )
+    if schema.EE_POSE_IN_REF in features:
+        raise DatasetConversionError(f"source already has {schema.EE_POSE_IN_REF}: it is an end-effector-frame dataset.")
+    if expected_fps is not None and fps != expected_fps:
+        raise DatasetConversionError(f"fps: the source dataset runs at {fps} Hz, expected {expected_fps} Hz (pass expected_fps=None to accept it).")
+    for key, ft in features.items():
+        vfps = (ft.get("info") or {}).get("video.fps")
+        if ft.get("dtype") == "video" and vfps is not None and int(round(vfps)) != int(fps):
+            raise DatasetConversionError(f"{key}: video fps {vfps} differs from the dataset fps {fps}.")
+
+
+def convert_arrays(columns: dict[str, np.ndarray], where: Callable[[int], str] = str) -> dict[str, np.ndarray]:
+    """Frame-wise conversion of stacked world columns ``{key: (N, d)}`` -> EE columns (float32).
+
+    ``where(i)`` names row ``i`` in error messages (episode and frame).
+    """
+    cols = {k: np.asarray(v, dtype=np.float64) for k, v in columns.items()}
+    for key, arr in cols.items():
+        bad = ~np.all(np.isfinite(arr), axis=-1)
+        if bad.any():
+            raise DatasetConversionError(f"{key}: NaN or Inf at {where(int(np.argmax(bad)))}; every pose, wrench and gain must be finite.")
+    for key in (schema.STATE, schema.REFERENCE_POSE):
+        _check_rot6d_rows(cols[key], key, where)
+    _check_rot6d_rows(cols[schema.ACTION][:, :9], f"{schema.ACTION}[:9] (desired pose)", where)
+    gains = cols[schema.ACTION][:, 9:]
+    if (gains <= 0).any():
+        i = int(np.argmax((gains <= 0).any(-1)))
+        raise DatasetConversionError(f"{schema.ACTION}[9:] (admittance gains): non-positive stiffness at {where(i)}; gains are linear N/m, N*m/rad > 0.")
+    with geo.checks_disabled():
+        state, ee_in_ref = frames.world_to_ee_observation(cols[schema.STATE], cols[schema.REFERENCE_POSE], cols[schema.WRENCH])
+        action = frames.world_to_ee_action(cols[schema.STATE], cols[schema.ACTION])
+    return {
+        schema.STATE: state.astype(np.float32),
+        schema.EE_POSE_IN_REF: ee_in_ref.astype(np.float32),
+        schema.ACTION: action.astype(np.float32),
+    }
+
+
+def _check_rot6d_rows(x: np.ndarray, key: str, where: Callable[[int], str]) -> None:
+    with geo.checks_disabled():
+        R = geo.rot6d_to_matrix(x[:, 3:9])
+    dev = np.abs(geo.matrix_to_rot6d(R) - x[:, 3:9]).max(-1) if len(x) else np.zeros(0)
+    bad = dev > frames.ROT6D_ATOL
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise DatasetConversionError(
+            f"{key}: rotation not orthonormal at {where(i)} (rot6d deviates by {dev[i]:.3g} from a rotation); "
+            "expected [p, R[:,0], R[:,1]] with orthonormal columns."
+        )
+
+
+def convert_dataset(
+    repo_id: str,
+    output_repo_id: str,
+    root: str | Path | None = None,
+    output_root: str | Path | None = None,
+    convention: ActionConvention | str = ActionConvention.PER_STEP,
+    expected_fps: int | None = schema.FPS,
+    push_to_hub: bool = False,
+    private: bool = False,
+    progress: bool = True,
+    source_transform: Callable[[Any, Path], tuple[dict, Callable]] | None = None,
+) -> ConversionResult:
+    """Convert the world-frame dataset ``repo_id`` (at ``root``, or from the Hub) into a new EE-frame one.
+
+    ``output_root`` defaults to ``$HF_LEROBOT_HOME/<output_repo_id>`` and must not exist.
+    ``source_transform`` (used for joint-space sources) maps ``(src_meta, src_root)`` to
+    ``(world_features, column_fn)`` where ``column_fn(table)`` returns the world columns of a data
+    file; by default the world columns are read as stored.
+    """
+    import pyarrow.parquet as pq
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.utils.constants import HF_LEROBOT_HOME
+    from tqdm import tqdm
+
+    frames.require_per_step(convention, "Offline dataset conversion")
+    out_root = Path(output_root) if output_root is not None else HF_LEROBOT_HOME / output_repo_id
+    if out_root.exists():
+        raise FileExistsError(f"output root {out_root} already exists; choose another --output-root or remove it.")
+
+    src = LeRobotDataset(repo_id, root=root)
+    src_root = Path(src.root)
+    if src_root.resolve() == out_root.resolve():
+        raise DatasetConversionError("output root is the source root; the original must stay untouched.")
+    src_features = dict(src.meta.features)
+    if source_transform is not None:
+        world_feats, column_fn = source_transform(src.meta, src_root)
+    else:
+        world_feats, column_fn = src_features, _stored_world_columns
+    validate_world_features(world_feats, src.meta.fps, expected_fps)
+    new_features = ee_features(src_features if source_transform is None else world_feats)
+
+    out_root.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out_root.parent / f".{out_root.name}.partial-{uuid.uuid4().hex[:8]}"
+    try:
+        _copy_static_files(src_root, tmp)
+        data_files = sorted((src_root / "data").glob("*/*.parquet"))
+        if not data_files:
+            raise DatasetConversionError(f"no data parquet files under {src_root / 'data'}.")
+        episode_stats: dict[int, dict] = {}
+        bar = tqdm(total=src.meta.total_frames, desc="Converting to end-effector frame", unit="frame", disable=not progress)
+        for path in data_files:
+            table = pq.read_table(path)
+            ep = table.column("episode_index").to_numpy()
+            fi = table.column("frame_index").to_numpy()
+            world = column_fn(table)
+            new_cols = convert_arrays(world, where=lambda i: f"episode {int(ep[i])}, frame {int(fi[i])}")
+            dst = tmp / path.relative_to(src_root)
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            _write_data_file(table, new_cols, new_features, dst)
+            episode_stats.update(_per_episode_stats(new_cols, ep, new_features))
+            bar.update(len(ep))
+        bar.close()
+        _rewrite_episodes_metadata(src_root, tmp, episode_stats, src_features, new_features)
+        _write_stats_and_info(src, tmp, episode_stats, new_features)
+        check = LeRobotDataset(output_repo_id, root=tmp)
+        if check.meta.total_frames != src.meta.total_frames or len(check) != len(src):
+            raise DatasetConversionError("converted dataset does not have the source's number of frames.")
+        tmp.rename(out_root)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+    if push_to_hub:
+        LeRobotDataset(output_repo_id, root=out_root).push_to_hub(private=private)
+    logger.info("Wrote %s (%d episodes, %d frames) to %s", output_repo_id, src.meta.total_episodes, src.meta.total_frames, out_root)
+    return ConversionResult(out_root, output_repo_id, src.meta.total_episodes, src.meta.total_frames)
+
+
+def _stored_world_columns(table: Any) -> dict[str, np.ndarray]:
+    return {key: _fixed_list_to_numpy(table.column(key), dim) for key, dim in REQUIRED_WORLD_FEATURES.items()}
+
+
+def _fixed_list_to_numpy(column: Any, dim: int) -> np.ndarray:
+    """A pyarrow (fixed-size) list column -> ``(N, dim)`` numpy array, without Python loops."""
+    arr = column.combine_chunks()
+    values = arr.flatten().to_numpy(zero_copy_only=False)
+    if values.size != len(arr) * dim:
+        raise DatasetConversionError(f"column has rows that are not {dim}-vectors.")
+    return values.reshape(len(arr), dim)
+
+
+def _copy_static_files(src_root: Path, dst: Path) -> None:
+    """Everything but the data files and the (rewritten) stats: videos byte for byte, tasks, episodes."""
+
+    def ignore(directory: str, names: list[str]) -> list[str]:
+        d = Path(directory)
+        if d == src_root:
+            return [n for n in names if n in ("data", ".cache")]
+        if d == src_root / "meta":
+            return [n for n in names if n in ("stats.json", "info.json")]
+        return []
+
+    shutil.copytree(src_root, dst, ignore=ignore)
+
+
+def _write_data_file(table: Any, new_cols: dict[str, np.ndarray], features: dict[str, dict], dst: Path) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    hf_meta = json.loads(table.schema.metadata[b"huggingface"]) if table.schema.metadata and b"huggingface" in table.schema.metadata else None
+    arrays, names = [], []
+    for key in features:
+        if features[key]["dtype"] in ("video",):
+            continue
+        if key in new_cols:
+            col = new_cols[key]
+            arrays.append(pa.FixedSizeListArray.from_arrays(pa.array(col.reshape(-1), type=pa.float32()), col.shape[1]))
+        else:
+            arrays.append(table.column(key).combine_chunks())
+        names.append(key)
+    out = pa.Table.from_arrays(arrays, names=names)
+    if hf_meta is not None:
+        hf_feats = hf_meta["info"]["features"]
+        for key in (schema.REFERENCE_POSE, schema.WRENCH):
+            hf_feats.pop(key, None)
+        ordered = {}
+        for key in names:
+            if key in new_cols:
+                ordered[key] = {"feature": {"dtype": "float32", "_type": "Value"}, "length": int(new_cols[key].shape[1]), "_type": "List"}
+            else:
+                ordered[key] = hf_feats[key]
+        hf_meta["info"]["features"] = ordered
+        hf_meta.pop("fingerprint", None)
+        out = out.replace_schema_metadata({b"huggingface": json.dumps(hf_meta).encode()})
+    pq.write_table(out, dst, compression="snappy")
+
+
+def _per_episode_stats(new_cols: dict[str, np.ndarray], episode_index: np.ndarray, features: dict[str, dict]) -> dict[int, dict]:
+    from lerobot.datasets.compute_stats import compute_episode_stats
+
+    out = {}
+    for ep in np.unique(episode_index):
+        mask = episode_index == ep
+        data = {k: v[mask] for k, v in new_cols.items()}
+        out[int(ep)] = compute_episode_stats(data, {k: features[k] for k in new_cols})
+    return out
+
+
+def _rewrite_episodes_metadata(src_root: Path, dst: Path, episode_stats: dict[int, dict], src_features: dict, new_features: dict) -> None:
+    """Replace the per-episode stats columns of the changed features in ``meta/episodes``."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    stale = {schema.STATE, schema.ACTION, schema.REFERENCE_POSE, schema.WRENCH, schema.EE_POSE_IN_REF}
+    for path in sorted((src_root / "meta" / "episodes").glob("*/*.parquet")):
+        table = pq.read_table(path)
+        keep = [n for n in table.column_names if not (n.startswith("stats/") and n.split("/")[1] in stale)]
+        table = table.select(keep)
+        eps = table.column("episode_index").to_pylist()
+        for key in (schema.STATE, schema.EE_POSE_IN_REF, schema.ACTION):
+            for stat in episode_stats[int(eps[0])][key]:
+                values = [np.asarray(episode_stats[int(e)][key][stat]).reshape(-1).tolist() for e in eps]
+                typ = pa.list_(pa.int64()) if stat == "count" else pa.list_(pa.float64())
+                table = table.append_column(f"stats/{key}/{stat}", pa.array(values, type=typ))
+        pq.write_table(table, dst / path.relative_to(src_root))
+
+
+def _write_stats_and_info(src: Any, dst: Path, episode_stats: dict[int, dict], new_features: dict) -> None:
+    from lerobot.datasets.compute_stats import aggregate_stats
+    from lerobot.datasets.io_utils import write_stats
+
+    new = aggregate_stats([episode_stats[e] for e in sorted(episode_stats)])
+    stats = {k: v for k, v in (src.meta.stats or {}).items() if k in new_features and k not in new}
+    stats.update(new)
+    write_stats(stats, dst)
+    info = json.loads((Path(src.root) / "meta" / "info.json").read_text())
+    info["features"] = new_features
+    (dst / "meta" / "info.json").write_text(json.dumps(info, indent=4))
