@@ -11,6 +11,7 @@ import importlib
 
 REGISTRATION_MODULES: list[str] = [
     "lerobot_equicontact.policies.gcompact.configuration_gcompact",
+    "lerobot_equicontact.envs.configs",
     "lerobot_equicontact.processors.steps",
 ]
 
