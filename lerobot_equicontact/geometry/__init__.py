@@ -24,6 +24,7 @@ from .layouts import (
 from .lie import (
     act_on_wrench,
     adjoint,
+    displace_pose,
     hat,
     make_pose,
     se3_exp,
