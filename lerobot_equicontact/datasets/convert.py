@@ -84,6 +84,11 @@ def ee_features(src_features: dict[str, dict]) -> dict[str, dict]:
 
 def validate_world_features(features: dict[str, dict], fps: int, expected_fps: int | None) -> None:
     """Raise :class:`DatasetConversionError` naming what is missing or malformed."""
+    if schema.EE_POSE_IN_REF in features:
+        raise DatasetConversionError(
+            f"source has {schema.EE_POSE_IN_REF}: it is already converted to the end-effector frame "
+            "(convert the original world-frame dataset instead)."
+        )
     missing = [k for k in REQUIRED_WORLD_FEATURES if k not in features]
     if missing:
         raise DatasetConversionError(
@@ -98,8 +103,6 @@ def validate_world_features(features: dict[str, dict], fps: int, expected_fps: i
                 f"{key}: expected shape ({dim},) in the world-frame schema, the source has {shape}."
                 + (" It looks already converted to the end-effector frame." if key == schema.STATE and shape == (12,) else "")
             )
-    if schema.EE_POSE_IN_REF in features:
-        raise DatasetConversionError(f"source already has {schema.EE_POSE_IN_REF}: it is an end-effector-frame dataset.")
     if expected_fps is not None and fps != expected_fps:
         raise DatasetConversionError(f"fps: the source dataset runs at {fps} Hz, expected {expected_fps} Hz (pass expected_fps=None to accept it).")
     for key, ft in features.items():

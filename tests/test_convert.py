@@ -1,0 +1,200 @@
+"""World -> end-effector dataset converter: invariance, fidelity, bad input, training with LeRobot's ACT."""
+
+import os
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+
+import hashlib  # noqa: E402
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import pytest  # noqa: E402
+
+from lerobot_equicontact import geometry as geo  # noqa: E402
+from lerobot_equicontact.datasets import schema  # noqa: E402
+from lerobot_equicontact.datasets.convert import DatasetConversionError, convert_dataset  # noqa: E402
+from lerobot_equicontact.datasets.record import world_features  # noqa: E402
+from lerobot_equicontact.datasets.synthetic import synthetic_episode, write_synthetic_world_dataset  # noqa: E402
+from lerobot_equicontact.processors import frames  # noqa: E402
+
+G_LEFT = geo.make_pose(geo.rotvec_to_matrix(np.array([0.7, -1.9, 0.4])), np.array([1.5, -0.8, 2.2]))
+
+
+def _data(root: Path) -> pd.DataFrame:
+    return pd.concat([pd.read_parquet(p) for p in sorted((root / "data").glob("*/*.parquet"))], ignore_index=True)
+
+
+def _stack(df: pd.DataFrame, key: str) -> np.ndarray:
+    return np.stack(df[key].values).astype(np.float64)
+
+
+def _tree_digest(root: Path) -> dict[str, str]:
+    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def converted(tmp_path_factory):
+    base = tmp_path_factory.mktemp("convert")
+    world = write_synthetic_world_dataset("local/world", base / "world", num_episodes=3, num_frames=20, image_size=32, seed=0)
+    moved = write_synthetic_world_dataset("local/moved", base / "moved", num_episodes=3, num_frames=20, image_size=32, seed=0, g_left=G_LEFT)
+    before = _tree_digest(world)
+    convert_dataset("local/world", "local/world_ee", root=world, output_root=base / "world_ee", progress=False)
+    convert_dataset("local/moved", "local/moved_ee", root=moved, output_root=base / "moved_ee", progress=False)
+    return {"base": base, "world": world, "moved": moved, "ee": base / "world_ee", "moved_ee": base / "moved_ee", "before": before}
+
+
+def test_converted_dataset_opens_with_the_ee_schema(converted):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    src = LeRobotDataset("local/world", root=converted["world"])
+    ds = LeRobotDataset("local/world_ee", root=converted["ee"])
+    assert ds.meta.total_episodes == 3 and len(ds) == 60 and ds.fps == schema.FPS
+    assert tuple(ds.meta.features[schema.STATE]["shape"]) == (12,) and tuple(ds.meta.features[schema.ACTION]["shape"]) == (12,)
+    assert schema.REFERENCE_POSE not in ds.meta.features and schema.WRENCH not in ds.meta.features
+    item = ds[25]
+    assert item[schema.STATE].shape == (12,) and item[schema.EE_POSE_IN_REF].shape == (9,)
+    assert item["observation.images.wrist_left"].shape == (3, 32, 32)
+    # Same task strings per episode, same episode boundaries.
+    assert [src.meta.episodes[i]["tasks"] for i in range(3)] == [ds.meta.episodes[i]["tasks"] for i in range(3)]
+    assert [src.meta.episodes[i]["length"] for i in range(3)] == [ds.meta.episodes[i]["length"] for i in range(3)]
+
+
+def test_values_stats_and_videos(converted):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    src, out = _data(converted["world"]), _data(converted["ee"])
+    state, h = frames.world_to_ee_observation(_stack(src, schema.STATE), _stack(src, schema.REFERENCE_POSE), _stack(src, schema.WRENCH))
+    action = frames.world_to_ee_action(_stack(src, schema.STATE), _stack(src, schema.ACTION))
+    np.testing.assert_allclose(_stack(out, schema.STATE), state, atol=1e-5)
+    np.testing.assert_allclose(_stack(out, schema.EE_POSE_IN_REF), h, atol=1e-5)
+    np.testing.assert_allclose(_stack(out, schema.ACTION), action, atol=1e-5)
+    ds = LeRobotDataset("local/world_ee", root=converted["ee"])
+    np.testing.assert_allclose(ds.meta.stats[schema.ACTION]["mean"], action.mean(0), atol=1e-5)
+    np.testing.assert_allclose(ds.meta.stats[schema.STATE]["std"], state.std(0), rtol=1e-4, atol=1e-6)
+    ep1 = out["episode_index"].values == 1
+    episodes = pd.concat([pd.read_parquet(p) for p in sorted((converted["ee"] / "meta" / "episodes").rglob("*.parquet"))])
+    ep_mean = np.asarray(episodes.set_index("episode_index").loc[1, "stats/action/mean"])
+    np.testing.assert_allclose(ep_mean, action[ep1].mean(0), atol=1e-5)
+    assert not any(c.startswith("stats/observation.reference_pose") for c in episodes.columns)
+    # Videos carried over byte for byte (no re-encoding).
+    for key in ("observation.images.wrist_left", "observation.images.wrist_right"):
+        for vid in (converted["world"] / "videos" / key).rglob("*.mp4"):
+            copy = converted["ee"] / vid.relative_to(converted["world"])
+            assert copy.read_bytes() == vid.read_bytes()
+    # The original is untouched.
+    assert _tree_digest(converted["world"]) == converted["before"]
+
+
+def test_converted_dataset_is_left_invariant(converted):
+    a, b = _data(converted["ee"]), _data(converted["moved_ee"])
+    world_a, world_b = _stack(_data(converted["world"]), schema.STATE), _stack(_data(converted["moved"]), schema.STATE)
+    assert np.abs(world_a - world_b).max() > 0.5  # the world data really differs
+    for key in (schema.STATE, schema.EE_POSE_IN_REF, schema.ACTION):
+        np.testing.assert_allclose(_stack(a, key), _stack(b, key), atol=2e-5, err_msg=key)  # float32 storage
+
+
+def test_cli_convert_and_refuses_existing_output(converted, tmp_path):
+    from lerobot_equicontact.cli.main import main
+
+    out = tmp_path / "cli_ee"
+    assert main(["convert", "--repo-id", "local/world", "--root", str(converted["world"]), "--output-repo-id", "local/cli_ee", "--output-root", str(out)]) == 0
+    assert (out / "meta" / "info.json").exists()
+    with pytest.raises(FileExistsError, match="already exists"):
+        convert_dataset("local/world", "local/cli_ee", root=converted["world"], output_root=out, progress=False)
+    with pytest.raises(DatasetConversionError, match="already converted to the end-effector frame"):
+        convert_dataset("local/cli_ee", "local/twice", root=out, output_root=tmp_path / "twice", progress=False)
+    assert not (tmp_path / "twice").exists()
+
+
+def _numeric_world_dataset(root: Path, fps: int = schema.FPS, drop: str | None = None, corrupt=None) -> Path:
+    """A camera-less world dataset written directly with LeRobot's writer (bad data allowed)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    feats = world_features(cameras=())
+    if drop:
+        feats.pop(drop)
+    ds = LeRobotDataset.create("local/bad", fps=fps, features=feats, root=root, use_videos=False)
+    rng = np.random.default_rng(0)
+    for ep in range(2):
+        data = synthetic_episode(8, rng)
+        if corrupt is not None and ep == 1:
+            corrupt(data)
+        for t in range(8):
+            frame = {"task": "insert"}
+            for key, col in ((schema.STATE, "state"), (schema.WRENCH, "wrench"), (schema.REFERENCE_POSE, "reference_pose"), (schema.ACTION, "action")):
+                if key in feats:
+                    frame[key] = data[col][t].astype(np.float32)
+            ds.add_frame(frame)
+        ds.save_episode()
+    ds.finalize()
+    return root
+
+
+def _nan_state(d):
+    d["state"][3, 1] = np.nan
+
+
+def _skewed_reference(d):
+    d["reference_pose"][:, 3:6] *= 1.3
+
+
+def _skewed_action(d):
+    d["action"][5, 6:9] += 0.2
+
+
+def _zero_gain(d):
+    d["action"][2, 12] = 0.0
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"drop": schema.REFERENCE_POSE}, r"lacks the world-frame feature\(s\) \['observation.reference_pose'\]"),
+        ({"drop": schema.WRENCH}, r"observation.wrench"),
+        ({"corrupt": _nan_state}, r"observation.state: NaN or Inf at episode 1, frame 3"),
+        ({"corrupt": _skewed_reference}, r"observation.reference_pose: rotation not orthonormal at episode 1, frame 0"),
+        ({"corrupt": _skewed_action}, r"action\[:9\] \(desired pose\): rotation not orthonormal at episode 1, frame 5"),
+        ({"corrupt": _zero_gain}, r"gains\): non-positive stiffness at episode 1, frame 2"),
+        ({"fps": 20}, r"fps: the source dataset runs at 20 Hz, expected 30 Hz"),
+    ],
+)
+def test_bad_sources_fail_clearly_without_partial_output(tmp_path, kwargs, match):
+    src = _numeric_world_dataset(tmp_path / "src", **kwargs)
+    out = tmp_path / "out"
+    with pytest.raises(DatasetConversionError, match=match):
+        convert_dataset("local/bad", "local/bad_ee", root=src, output_root=out, progress=False)
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["src"]  # no hidden partial directory either
+
+
+def test_per_step_is_the_only_offline_convention(converted, tmp_path):
+    with pytest.raises(frames.ActionConventionError, match="Offline dataset conversion"):
+        convert_dataset("local/world", "local/x", root=converted["world"], output_root=tmp_path / "x", convention="chunk_relative")
+
+
+@pytest.mark.slow
+def test_lerobot_act_trains_on_converted_dataset(converted, tmp_path):
+    """LeRobot's own ACT, unchanged, trains on the converted dataset (2 steps, tiny model)."""
+    out = tmp_path / "train"
+    cmd = [
+        sys.executable, "-m", "lerobot.scripts.lerobot_train",
+        "--dataset.repo_id=local/world_ee", f"--dataset.root={converted['ee']}",
+        "--policy.type=act", "--policy.device=cpu", "--policy.push_to_hub=false",
+        "--policy.pretrained_backbone_weights=null", "--policy.dim_model=64", "--policy.dim_feedforward=128",
+        "--policy.n_encoder_layers=1", "--policy.n_decoder_layers=1", "--policy.n_vae_encoder_layers=1",
+        "--policy.chunk_size=5", "--policy.n_action_steps=5",
+        "--steps=2", "--batch_size=2", "--num_workers=0", "--log_freq=1", "--save_freq=2",
+        "--wandb.enable=false", f"--output_dir={out}",
+    ]
+    env = dict(os.environ, HF_HUB_OFFLINE="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    ckpt = out / "checkpoints" / "last" / "pretrained_model"
+    cfg = json.loads((ckpt / "config.json").read_text())
+    assert cfg["type"] == "act"
+    assert cfg["input_features"]["observation.state"]["shape"] == [12]
+    assert cfg["output_features"]["action"]["shape"] == [12]
