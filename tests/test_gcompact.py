@@ -343,3 +343,21 @@ def test_actions_are_invariant_to_a_global_move_of_the_world():
     # control: moving the EE relative to the reference does change the action
     other = act(g @ geo.make_pose(np.eye(3), [0.01, 0.0, 0.0]), g_ref)
     assert not torch.allclose(base, other, atol=1e-4)
+
+
+def test_optimize_for_inference_keeps_the_actions(tmp_path):
+    policy = make_policy()
+    for m in policy.model.backbone.modules():  # non-trivial frozen batch-norm statistics
+        if type(m).__name__ == "FrozenBatchNorm2d":
+            m.running_mean.uniform_(-0.5, 0.5), m.running_var.uniform_(0.5, 2.0), m.weight.uniform_(0.5, 1.5)
+    policy.eval()
+    obs = observation()
+    expected = policy.predict_action_chunk(obs)
+    policy.optimize_for_inference()
+    assert not any(type(m).__name__ == "FrozenBatchNorm2d" for m in policy.model.backbone.modules())
+    assert torch.allclose(policy.predict_action_chunk(obs), expected, atol=1e-4)
+    with pytest.raises(RuntimeError, match="optimize_for_inference"):
+        policy.save_pretrained(tmp_path)
+    policy.train()
+    with pytest.raises(RuntimeError, match="reload"):
+        policy.forward(training_batch())

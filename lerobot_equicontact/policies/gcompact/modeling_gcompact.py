@@ -42,7 +42,7 @@ from lerobot.utils.constants import OBS_STATE
 
 from .configuration_gcompact import GCompactConfig
 from .text import TaskTextEmbedder
-from .vision import FiLM, FiLMedBackbone, make_vision_trunk
+from .vision import FiLM, FiLMedBackbone, fold_frozen_batchnorms, make_vision_trunk
 
 TASK_KEY = "task"
 
@@ -119,7 +119,29 @@ class GCompactPolicy(ACTPolicy):
         self.register_buffer("prompt_embedding", torch.zeros(config.text_embedding_dim))
         self.register_buffer("prompt_embedding_key", torch.tensor(0, dtype=torch.int64))
         self.register_buffer("prompt_embedding_ready", torch.tensor(False))
+        self.inference_optimized = False
         self.reset()
+
+    @torch.no_grad()
+    def optimize_for_inference(self) -> GCompactPolicy:
+        """Make closed-loop prediction cheaper, for deployment only (same actions up to rounding).
+
+        Computes and stores the prompt-set text embedding, folds the trunk's frozen batch norms
+        into its convolutions and stores the trunk channels-last. The policy can then no longer be
+        trained or saved (its parameter names changed): reload the checkpoint for that.
+        """
+        self.eval()
+        if self.config.use_film:
+            self.inference_text_embedding()
+        fold_frozen_batchnorms(self.model.backbone.trunk)
+        self.model.backbone.trunk.to(memory_format=torch.channels_last)
+        self.inference_optimized = True
+        return self
+
+    def _save_pretrained(self, save_directory, state_dict=None) -> None:
+        if self.inference_optimized:
+            raise RuntimeError("This policy went through optimize_for_inference(): save the original checkpoint instead.")
+        super()._save_pretrained(save_directory, state_dict=state_dict)
 
     def get_optim_params(self) -> list[dict]:
         """ACT's two groups (policy at ``optimizer_lr``, backbone at ``optimizer_lr_backbone``),
@@ -166,6 +188,8 @@ class GCompactPolicy(ACTPolicy):
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """ACT's loss (masked L1 + ``kl_weight`` * KL), FiLM-conditioned on each sample's task."""
+        if self.inference_optimized and self.training:
+            raise RuntimeError("This policy went through optimize_for_inference(): reload it to train.")
         if self.training and self.config.use_film:
             self.inference_text_embedding()  # so that every checkpoint carries it
         with self.model.conditioned_on(self.task_text_embedding(batch)):

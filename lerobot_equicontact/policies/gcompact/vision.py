@@ -119,3 +119,42 @@ class FiLMedBackbone(nn.Module):
             beta, gamma = self.modulation
             z = beta[:, :, None, None] * z + gamma[:, :, None, None]
         return {"feature_map": z}
+
+
+def _is_frozen_batchnorm(module: nn.Module) -> bool:
+    """torchvision's or timm's ``FrozenBatchNorm2d`` (a fixed per-channel affine map)."""
+    return type(module).__name__ == "FrozenBatchNorm2d" and hasattr(module, "running_var")
+
+
+@torch.no_grad()
+def _fold_into_conv(conv: nn.Conv2d, bn: nn.Module) -> None:
+    """``bn(conv(x)) == conv'(x)``: ``W' = W s``, ``b' = b s + (beta - mu s)``, ``s = gamma / sqrt(var + eps)``."""
+    scale = bn.weight * torch.rsqrt(bn.running_var + bn.eps)
+    bias = conv.bias if conv.bias is not None else torch.zeros_like(scale)
+    conv.weight.mul_(scale.reshape(-1, 1, 1, 1))
+    conv.bias = nn.Parameter(bias * scale + bn.bias - bn.running_mean * scale, requires_grad=conv.weight.requires_grad)
+
+
+def fold_frozen_batchnorms(module: nn.Module) -> int:
+    """Fold every frozen batch norm that directly follows a convolution into it (inference only).
+
+    Handles the ResNet layouts of torchvision (``conv{i}``/``bn{i}`` attributes, ``downsample =
+    Sequential(conv, bn)``) and timm (``conv``/``bn``); the folded norms become ``nn.Identity``. The
+    result equals the original up to float rounding. Returns the number of folded norms.
+    """
+    folded = 0
+    for parent in list(module.modules()):
+        for conv_name, bn_name in (("conv1", "bn1"), ("conv2", "bn2"), ("conv3", "bn3"), ("conv", "bn")):
+            conv, bn = getattr(parent, conv_name, None), getattr(parent, bn_name, None)
+            if isinstance(conv, nn.Conv2d) and bn is not None and _is_frozen_batchnorm(bn):
+                _fold_into_conv(conv, bn)
+                setattr(parent, bn_name, nn.Identity())
+                folded += 1
+        if isinstance(parent, nn.Sequential):
+            children = list(parent)
+            for i in range(len(children) - 1):
+                if isinstance(children[i], nn.Conv2d) and _is_frozen_batchnorm(children[i + 1]):
+                    _fold_into_conv(children[i], children[i + 1])
+                    parent[i + 1] = nn.Identity()
+                    folded += 1
+    return folded

@@ -1,0 +1,147 @@
+"""Training-step time and closed-loop latency of G-CompACT against LeRobot's ACT, same shapes, same run.
+
+    python benchmarks/policy_speed.py [--train-steps 5] [--infer-steps 30] [--threads 2]
+
+Shapes (the issue's): two 128x128 cameras, 12-d state, 12-d action, chunk 60, training batch 8,
+ACT's default transformer (dim 512, 4+1 layers, CVAE), ResNet-18 trunk (random init: no download).
+G-CompACT adds FiLM on the trunk's feature map and a text embedding per sample (cached; the
+hashed fallback is used here, which costs the same as a cache hit on CLIP embeddings).
+
+Measured, each as the median over the timed repetitions, policies interleaved to share load drift:
+
+* training step: forward + backward + AdamW step (``policy.train()``), batch 8;
+* ACT chunk prediction: ``predict_action_chunk`` at batch 1 (ACT's default chunked execution);
+* G-CompACT closed-loop step: ``select_action`` with temporal ensembling (a prediction every step),
+  batch 1, under ``torch.inference_mode`` — plain, and with the inference-only speed-ups of
+  ``GCompactPolicy.optimize_for_inference()`` (batch norms folded into convolutions, channels-last).
+
+Prints a Markdown table; ratios are G-CompACT / ACT from this run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+import torch
+
+from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.policies.act.configuration_act import ACTConfig
+from lerobot.policies.act.modeling_act import ACTPolicy
+
+from lerobot_equicontact.datasets import schema
+from lerobot_equicontact.policies.gcompact.configuration_gcompact import GCompactConfig
+from lerobot_equicontact.policies.gcompact.modeling_gcompact import GCompactPolicy
+
+CAMS = [schema.image_key(c) for c in schema.WRIST_CAMERAS]
+
+
+def features(image_size: int) -> tuple[dict, dict]:
+    inputs = {schema.STATE: PolicyFeature(FeatureType.STATE, (12,))}
+    inputs.update({k: PolicyFeature(FeatureType.VISUAL, (3, image_size, image_size)) for k in CAMS})
+    return inputs, {schema.ACTION: PolicyFeature(FeatureType.ACTION, (12,))}
+
+
+def make_policies(image_size: int, chunk: int) -> tuple[ACTPolicy, GCompactPolicy]:
+    inputs, outputs = features(image_size)
+    common = dict(input_features=inputs, output_features=outputs, device="cpu", pretrained_backbone_weights=None,
+                  chunk_size=chunk)
+    torch.manual_seed(0)
+    act = ACTPolicy(ACTConfig(n_action_steps=chunk, **common))
+    gc = GCompactPolicy(GCompactConfig(text_encoder=None, reference_noise=False, n_action_steps=1,
+                                       temporal_ensemble_coeff=0.01, **common))
+    return act, gc
+
+
+def batch(batch_size: int, image_size: int, chunk: int, with_action: bool) -> dict:
+    b = {schema.STATE: torch.randn(batch_size, 12)}
+    b.update({k: torch.rand(batch_size, 3, image_size, image_size) for k in CAMS})
+    if with_action:
+        b[schema.ACTION] = torch.randn(batch_size, chunk, 12)
+        b["action_is_pad"] = torch.zeros(batch_size, chunk, dtype=torch.bool)
+        b["task"] = [f"task {i % 3}" for i in range(batch_size)]
+    return b
+
+
+def timed(fn) -> float:
+    t = time.perf_counter()
+    fn()
+    return time.perf_counter() - t
+
+
+def train_step_fn(policy, optimizer, data):
+    def step():
+        loss, _ = policy.forward(data)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+
+    return step
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--train-steps", type=int, default=5)
+    parser.add_argument("--infer-steps", type=int, default=30)
+    parser.add_argument("--batch-size", type=int, default=8)
+    parser.add_argument("--image-size", type=int, default=128)
+    parser.add_argument("--chunk", type=int, default=60)
+    parser.add_argument("--threads", type=int, default=int(os.environ.get("OMP_NUM_THREADS", 2)))
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+
+    act, gc = make_policies(args.image_size, args.chunk)
+    train_data = batch(args.batch_size, args.image_size, args.chunk, with_action=True)
+    policies = {"act": act, "gcompact": gc}
+    steps = {}
+    for name, policy in policies.items():
+        policy.train()
+        optimizer = torch.optim.AdamW(policy.get_optim_params(), lr=1e-5, weight_decay=1e-4)
+        steps[name] = train_step_fn(policy, optimizer, train_data)
+        steps[name]()  # warm-up
+    train = {name: [] for name in policies}
+    for _ in range(args.train_steps):
+        for name in policies:
+            train[name].append(timed(steps[name]))
+
+    obs = batch(1, args.image_size, args.chunk, with_action=False)
+    act.eval(), gc.eval()
+    gc_fast = make_policies(args.image_size, args.chunk)[1]
+    gc_fast.load_state_dict(gc.state_dict())
+    gc_fast.eval()
+    gc_fast.optimize_for_inference()
+    infer = {"act chunk": [], "gcompact step": [], "gcompact step (optimized)": []}
+    with torch.inference_mode():
+        calls = {
+            "act chunk": lambda: act.predict_action_chunk(obs),
+            "gcompact step": lambda: gc.select_action(obs),
+            "gcompact step (optimized)": lambda: gc_fast.select_action(obs),
+        }
+        gc.reset(), gc_fast.reset()
+        for fn in calls.values():
+            fn(), fn()  # warm-up
+        for _ in range(args.infer_steps):
+            for name, fn in calls.items():
+                infer[name].append(timed(fn))
+        # the optimisation is exact up to float rounding
+        gc.reset(), gc_fast.reset()
+        max_diff = (gc.predict_action_chunk(obs) - gc_fast.predict_action_chunk(obs)).abs().max().item()
+
+    med = {k: statistics.median(v) for k, v in {**train, **infer}.items()}
+    print(f"torch {torch.__version__}, {args.threads} threads, {platform.processor() or platform.machine()}, "
+          f"batch {args.batch_size}, images 2x{args.image_size}^2, chunk {args.chunk}")
+    print("\n| measurement | ACT | G-CompACT | ratio |\n|---|---:|---:|---:|")
+    print(f"| training step (batch {args.batch_size}) | {med['act'] * 1e3:.0f} ms | {med['gcompact'] * 1e3:.0f} ms "
+          f"| {med['gcompact'] / med['act']:.2f}x |")
+    print(f"| prediction, batch 1 (ACT: chunk; G-CompACT: select_action + ensembling) | {med['act chunk'] * 1e3:.1f} ms "
+          f"| {med['gcompact step'] * 1e3:.1f} ms | {med['gcompact step'] / med['act chunk']:.2f}x |")
+    print(f"| G-CompACT step, optimize_for_inference() | | {med['gcompact step (optimized)'] * 1e3:.1f} ms "
+          f"| {med['gcompact step (optimized)'] / med['act chunk']:.2f}x |")
+    print(f"\nmax |action difference| plain vs optimized: {max_diff:.2e} (normalized units)")
+
+
+if __name__ == "__main__":
+    main()
