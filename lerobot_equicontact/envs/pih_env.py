@@ -288,6 +288,10 @@ class PegInHoleEnv(gym.Env):
                     raise
                 platform = sample_platform_pose(self.np_random)
         mj.mj_forward(m, d)
+        # start in equilibrium: apply the holding torques before the first sensor reading,
+        # otherwise the F/T sees the tool in free fall (a fake wrench along gravity)
+        self._apply_torques(self.osc.torques(d, self.ee_pose(), np.zeros(6)))
+        mj.mj_forward(m, d)
         self._g_adm = self.ee_pose()
         self._V_adm = np.zeros(6)
         self.gac.reset()
@@ -296,6 +300,7 @@ class PegInHoleEnv(gym.Env):
         self._needs_reset = False
         self._max_depth = -np.inf
         self._max_force = 0.0
+        self._max_penetration = 0.0
 
         self.reference_provider.reset(int(self.np_random.integers(2**31)))
         scene = SceneObservation(true_pose=self.platform_pose.copy(), nominal_pose=self.platform_pose.copy())
@@ -366,6 +371,8 @@ class PegInHoleEnv(gym.Env):
             if k % GAC_EVERY == 0:
                 F = self.ft.external_wrench_tcp(d)
                 self._max_force = max(self._max_force, float(np.linalg.norm(F[:3])))
+                if d.ncon:
+                    self._max_penetration = max(self._max_penetration, float(-d.contact.dist[: d.ncon].min()))
                 if self.controller == "gac":
                     with geo.checks_disabled():
                         # wrench measured at the actual TCP, expressed at the admittance frame
@@ -378,12 +385,11 @@ class PegInHoleEnv(gym.Env):
                 elif np.linalg.norm(F[:3]) > self.safety_force_limit:
                     safety = True
                     break
-            tau = self.osc.torques(d, g_cmd, twist_w)
-            if self.variant == "arm":
-                d.ctrl[:] = tau
-            else:
-                d.qfrc_applied[:] = tau
-            mj.mj_step(m, d)
+            # two-phase step: positions/velocities (and qfrc_bias) are fresh when the torques
+            # are computed, so gravity compensation does not lag one step behind
+            mj.mj_step1(m, d)
+            self._apply_torques(self.osc.torques(d, g_cmd, twist_w))
+            mj.mj_step2(m, d)
         mj.mj_forward(m, d)
         self._steps += 1
 
@@ -405,6 +411,12 @@ class PegInHoleEnv(gym.Env):
         if terminated or truncated:
             self._needs_reset = True
         return self._get_obs(), float(success), terminated, bool(truncated), self._info(reason, success, depth, lateral)
+
+    def _apply_torques(self, tau: np.ndarray) -> None:
+        if self.variant == "arm":
+            self.data.ctrl[:] = tau  # motors clip to the Panda's torque limits (ctrlrange)
+        else:
+            self.data.qfrc_applied[:] = tau
 
     @property
     def lateral_tolerance(self) -> float:
@@ -440,7 +452,8 @@ class PegInHoleEnv(gym.Env):
             "ee_pose": self.ee_pose(),
             "tip_depth": depth,
             "tip_lateral_error": lateral,
-            "max_force": self._max_force if hasattr(self, "_max_force") else 0.0,
+            "max_force": getattr(self, "_max_force", 0.0),  # episode peak |f| (200 Hz samples), N
+            "max_penetration": getattr(self, "_max_penetration", 0.0),  # episode peak contact penetration, m
             "commanded_pose": self._g_adm.copy(),
         }
 

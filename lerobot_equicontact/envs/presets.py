@@ -46,7 +46,7 @@ PRESETS: dict[str, Preset] = {
         Preset("flat_in_dist", (0.5, 0.0, 0.04), (0.0, 0.0, 0.0), "training pose: flat board on the table"),
         Preset("flat_ood", (0.42, 0.2, 0.04), (0.0, 0.0, 35.0), "flat, translated 8/20 cm and yawed 35 deg"),
         Preset("tilted_30", (0.5, 0.05, 0.12), (30.0, 0.0, 0.0), "board tilted 30 deg about world x"),
-        Preset("y45", (0.55, 0.0, 0.15), (0.0, -45.0, 0.0), "board rotated 45 deg about world y (faces the robot)"),
+        Preset("y45", (0.5, 0.0, 0.25), (0.0, -45.0, 0.0), "board rotated 45 deg about world y (faces the robot)"),
         Preset("x90", (0.45, 0.3, 0.3), (90.0, 0.0, 0.0), "board vertical, hole axis along world +y"),
         Preset("x135", (0.45, 0.3, 0.45), (135.0, 0.0, 0.0), "board upside-down at 135 deg, the peg enters upward"),
     )
