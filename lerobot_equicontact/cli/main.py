@@ -13,6 +13,7 @@ import sys
 SUBCOMMAND_MODULES: list[str] = [
     "lerobot_equicontact.cli.info",
     "lerobot_equicontact.cli.convert",
+    "lerobot_equicontact.cli.collect",
 ]
 
 DESCRIPTION = """\

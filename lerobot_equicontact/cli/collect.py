@@ -1,0 +1,57 @@
+"""``lerobot-equicontact collect``: scripted-expert demonstrations -> world-frame LeRobotDataset."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "collect",
+        help="record scripted-expert peg-in-hole demonstrations as a world-frame LeRobotDataset",
+        description=(
+            "Run the MuJoCo peg-in-hole env with the privileged scripted expert (high gains to align, contact "
+            "gains to touch and search, insertion gains once the tip entered) and write the successful episodes "
+            "as a LeRobotDataset v3.0 (videos for the wrist cameras) with the world-frame schema of "
+            "lerobot_equicontact/datasets/schema.py. Open it with LeRobotDataset(repo_id, root=ROOT); convert it "
+            "to the end-effector frame with `lerobot-equicontact convert`."
+        ),
+    )
+    p.add_argument("--output-repo-id", required=True, help="repo id of the new dataset, e.g. local/pih_world")
+    p.add_argument("--root", required=True, help="directory to create (must not exist)")
+    p.add_argument("--episodes", type=int, required=True, help="number of successful episodes to keep")
+    p.add_argument("--preset", default="flat_in_dist", help="platform preset (flat_in_dist, flat_ood, tilted_30, ...)")
+    p.add_argument("--variant", default="arm", choices=["arm", "floating"], help="Panda arm or floating gripper")
+    p.add_argument("--image-size", type=int, default=128, help="square wrist-camera resolution")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--reference", default="ground_truth", choices=["ground_truth", "noisy"],
+                   help="reference-frame provider recorded in observation.reference_pose (noise is better added at training time)")
+    p.add_argument("--max-episode-steps", type=int, default=300)
+    p.add_argument("--max-attempts", type=int, default=None, help="give up after this many attempts (default 2N+5)")
+    p.add_argument("--push-to-hub", action="store_true")
+    p.add_argument("--private", action="store_true")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..datasets.collect import collect_demonstrations
+
+    result = collect_demonstrations(
+        repo_id=args.output_repo_id,
+        root=args.root,
+        episodes=args.episodes,
+        preset=args.preset,
+        variant=args.variant,
+        image_size=args.image_size,
+        seed=args.seed,
+        reference=args.reference,
+        max_episode_steps=args.max_episode_steps,
+        max_attempts=args.max_attempts,
+        push_to_hub=args.push_to_hub,
+        private=args.private,
+    )
+    print(
+        f"kept {result.episodes} successful episodes ({result.frames} frames) out of {result.attempts} attempts; "
+        f"{result.failed} failed {dict(result.failures) if result.failed else ''}-> {result.root}"
+    )
+    return 0

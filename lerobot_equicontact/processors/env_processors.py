@@ -1,0 +1,65 @@
+"""Deployment pipelines: run a policy trained on an end-effector-frame dataset in world-frame loops.
+
+Simulator (``lerobot-eval --env.type=equicontact_pih --env.policy_frame=ee``): LeRobot 0.6.1's
+``rollout`` calls ``env_preprocessor(observation)`` before the policy pre-processor, and
+``env_postprocessor({"action": action})`` after the policy post-processor — the env
+post-processor sees **only the action**. The pre-processor's :class:`WorldToEEObservationStep`
+therefore caches the measured world pose of the current step, and the post-processor's
+:class:`EEToWorldActionStep` holds a reference to that step (the same pairing LeRobot uses for its
+relative/absolute action steps). Both pipelines come from one call, so the pairing is per env.
+
+Real arms taking world-frame pose commands (``RobotProcessorPipeline``): see
+:func:`make_equicontact_robot_action_processor` and ``docs/datasets.md``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..datasets import schema
+from .frames import ActionConvention, require_per_step
+from .steps import EEToWorldActionStep, WorldToEEObservationStep
+
+
+def make_equicontact_env_processors(cfg: Any = None) -> tuple[Any, Any]:
+    """``(env_preprocessor, env_postprocessor)`` for ``EquiContactPegInHoleEnvConfig(policy_frame="ee")``.
+
+    * pre: world ``observation.state`` (9) + ``observation.reference_pose`` + ``observation.wrench``
+      -> ``observation.state = [GCEV, wrench]`` (12) and ``observation.ee_pose_in_ref`` (9), the
+      layout of a converted dataset;
+    * post: EE action ``[p, rotvec, log10 K]`` (12) -> world action ``[p_d, rot6d_d, K]`` (15)
+      against the pose measured at this step (per-step convention, the one LeRobot's
+      ``select_action`` queue and temporal ensembler execute).
+    """
+    from lerobot.processor import PolicyProcessorPipeline
+
+    action_type = getattr(cfg, "action_type", "pose_gains")
+    if action_type != "pose_gains":
+        raise ValueError(
+            f"env.action_type={action_type!r}: end-effector-frame policies output [pose, log10 gains] (12), "
+            "which maps to the env's 'pose_gains' action (15); use --env.action_type=pose_gains."
+        )
+    convention = require_per_step(getattr(cfg, "action_convention", ActionConvention.PER_STEP), "lerobot-eval (per-step select_action)")
+    obs_step = WorldToEEObservationStep(wrench_key=schema.WRENCH)
+    pre = PolicyProcessorPipeline(steps=[obs_step], name="equicontact_env_preprocessor")
+    post = PolicyProcessorPipeline(
+        steps=[EEToWorldActionStep(convention=convention.value, observation_step=obs_step)],
+        name="equicontact_env_postprocessor",
+    )
+    return pre, post
+
+
+def make_equicontact_robot_action_processor(convention: ActionConvention | str = ActionConvention.PER_STEP) -> Any:
+    """Robot-side action pipeline ``(policy action tensor, observation) -> world action tensor``.
+
+    For LeRobot robot loops whose action processors receive ``(action, observation)`` (e.g.
+    ``robot_action_observation_to_transition``): the observation must carry the measured world
+    pose as ``observation.state`` ``[p, rot6d]`` (9). The output is the world command
+    ``[p_d, rot6d_d, K]`` (15) that a pose-commanded arm with admittance control executes.
+    """
+    from lerobot.processor import RobotProcessorPipeline
+
+    return RobotProcessorPipeline(
+        steps=[EEToWorldActionStep(convention=ActionConvention(convention).value)],
+        name="equicontact_robot_action_processor",
+    )
