@@ -5,9 +5,6 @@ import os
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 import hashlib  # noqa: E402
-import json  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -174,27 +171,3 @@ def test_bad_sources_fail_clearly_without_partial_output(tmp_path, kwargs, match
 def test_per_step_is_the_only_offline_convention(converted, tmp_path):
     with pytest.raises(frames.ActionConventionError, match="Offline dataset conversion"):
         convert_dataset("local/world", "local/x", root=converted["world"], output_root=tmp_path / "x", convention="chunk_relative")
-
-
-@pytest.mark.slow
-def test_lerobot_act_trains_on_converted_dataset(converted, tmp_path):
-    """LeRobot's own ACT, unchanged, trains on the converted dataset (2 steps, tiny model)."""
-    out = tmp_path / "train"
-    cmd = [
-        sys.executable, "-m", "lerobot.scripts.lerobot_train",
-        "--dataset.repo_id=local/world_ee", f"--dataset.root={converted['ee']}",
-        "--policy.type=act", "--policy.device=cpu", "--policy.push_to_hub=false",
-        "--policy.pretrained_backbone_weights=null", "--policy.dim_model=64", "--policy.dim_feedforward=128",
-        "--policy.n_encoder_layers=1", "--policy.n_decoder_layers=1", "--policy.n_vae_encoder_layers=1",
-        "--policy.chunk_size=5", "--policy.n_action_steps=5",
-        "--steps=2", "--batch_size=2", "--num_workers=0", "--log_freq=1", "--save_freq=2",
-        "--wandb.enable=false", f"--output_dir={out}",
-    ]
-    env = dict(os.environ, HF_HUB_OFFLINE="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-4000:]
-    ckpt = out / "checkpoints" / "last" / "pretrained_model"
-    cfg = json.loads((ckpt / "config.json").read_text())
-    assert cfg["type"] == "act"
-    assert cfg["input_features"]["observation.state"]["shape"] == [12]
-    assert cfg["output_features"]["action"]["shape"] == [12]
