@@ -13,6 +13,8 @@ REGISTRATION_MODULES: list[str] = [
     "lerobot_equicontact.policies.gcompact.configuration_gcompact",
     "lerobot_equicontact.envs.configs",
     "lerobot_equicontact.processors.steps",
+    "lerobot_equicontact.teleop",
+    "lerobot_equicontact.robots",
 ]
 
 

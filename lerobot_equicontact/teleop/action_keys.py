@@ -7,8 +7,8 @@ LeRobot's recorder stores ``robot.action_features`` as the dataset's ``action`` 
 * action (15, :data:`ACTION_KEYS`): the desired end-effector pose in the **world** frame
   ``[p (m), rot6d]`` followed by the 6 **linear** stiffnesses ``(Kp xyz, KR xyz)`` along the
   desired end-effector axes (``lerobot_equicontact.datasets.schema``, ``action``).
-* observation (24 scalars, :data:`OBSERVATION_STATE_KEYS`): measured pose ``ee.*`` (9), wrench in
-  the end-effector frame ``wrench.*`` (6) and reference pose ``ref.*`` (9). The recorder packs them
+* observation (24 scalars, :data:`OBSERVATION_STATE_KEYS`): measured pose (9), wrench in the
+  end-effector frame (6) and reference pose ``ref_*`` (9). The recorder packs them
   into one ``observation.state`` (24); :func:`lerobot_equicontact.robots.record_layout.split_recorded_state`
   splits it into the project's ``observation.state`` / ``observation.wrench`` /
   ``observation.reference_pose``.
@@ -23,12 +23,14 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-POSE_KEYS: tuple[str, ...] = ("ee.x", "ee.y", "ee.z") + tuple(f"ee.r6d_{i}" for i in range(6))
-GAIN_KEYS: tuple[str, ...] = ("gain.kp_x", "gain.kp_y", "gain.kp_z", "gain.kr_x", "gain.kr_y", "gain.kr_z")
+#: ``[p, rot6d]`` with rot6d = ``[R[:, 0], R[:, 1]]`` = ``(r11, r21, r31, r12, r22, r32)``; the same
+#: names as ``lerobot-equicontact collect`` writes (``datasets/record.py``).
+POSE_KEYS: tuple[str, ...] = ("x", "y", "z", "r11", "r21", "r31", "r12", "r22", "r32")
+GAIN_KEYS: tuple[str, ...] = ("kp_x", "kp_y", "kp_z", "kr_x", "kr_y", "kr_z")
 ACTION_KEYS: tuple[str, ...] = POSE_KEYS + GAIN_KEYS
 
-WRENCH_KEYS: tuple[str, ...] = ("wrench.fx", "wrench.fy", "wrench.fz", "wrench.mx", "wrench.my", "wrench.mz")
-REFERENCE_KEYS: tuple[str, ...] = ("ref.x", "ref.y", "ref.z") + tuple(f"ref.r6d_{i}" for i in range(6))
+WRENCH_KEYS: tuple[str, ...] = ("fx", "fy", "fz", "mx", "my", "mz")
+REFERENCE_KEYS: tuple[str, ...] = tuple(f"ref_{k}" for k in POSE_KEYS)
 OBSERVATION_STATE_KEYS: tuple[str, ...] = POSE_KEYS + WRENCH_KEYS + REFERENCE_KEYS
 
 #: Gripper command in [0, 1] (0 open, 1 closed); robots without a gripper ignore it.

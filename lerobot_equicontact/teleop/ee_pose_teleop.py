@@ -17,9 +17,10 @@ Contract (works with ``lerobot-record`` and with any robot that accepts end-effe
 * **Anchoring**: ``g_d`` starts at the robot's *measured* pose and re-starts there when the
   robot reports a new episode (scene reset). The measured pose comes from the in-process
   feedback channel (:mod:`.feedback`, published by our simulated robot), from
-  ``send_feedback({"ee.x": ..., ..., "episode": n})`` (LeRobot's teleop feedback API), or from
+  ``send_feedback({"x": ..., ..., "r32": ..., "episode": n})`` (LeRobot's teleop feedback API), or from
   ``initial_pose`` in the config. With a measured pose, ``|p_d - p| <= max_lead_m`` is enforced
-  so a blocked robot does not accumulate an unbounded spring force.
+  so a blocked robot does not accumulate an unbounded spring force, and the desired position is
+  clamped to the workspace box the robot publishes (if any), so what is recorded is what is sent.
 * **Gain modes**: keys ``s``/``a``/``f``/``d`` (low/high/contact/insertion, the authors' keys) or
   device buttons; each change is logged with the new gains. ``g`` toggles the gripper, ``z``
   asks the robot for a new scene. The keys ``n``, ``r``, ``q`` and arrows belong to
@@ -153,6 +154,7 @@ class EEPoseTeleop(Teleoperator):
         self._episode: int | None = None
         self._gripper = 0.0
         self._reset_requested = False
+        self._workspace: tuple[np.ndarray, np.ndarray] | None = None
         self.last_twist = np.zeros(6)
 
     # ------------------------------------------------------------------ LeRobot API
@@ -198,7 +200,7 @@ class EEPoseTeleop(Teleoperator):
         self._connected = False
 
     def send_feedback(self, feedback: dict) -> None:
-        """Measured pose ``ee.*`` (9, world ``[p, rot6d]``) and optionally ``episode`` (int)."""
+        """Measured pose :data:`POSE_KEYS` (9, world ``[p, rot6d]``) and optionally ``episode`` (int)."""
         pose = geo.pos_rot6d_to_pose(unpack(feedback, POSE_KEYS, "send_feedback"))
         self._on_measured(pose, feedback.get("episode"))
 
@@ -211,13 +213,14 @@ class EEPoseTeleop(Teleoperator):
             sample = feedback_channel.latest(self.config.feedback_channel)
             if sample is not None:
                 self._on_measured(sample.pose, sample.episode)
+                self._workspace = sample.workspace
         if self._g_d is None:
             self._anchor_without_feedback()
         twist = self.mapping(axes)
         self.last_twist = twist
         frame = "world" if self.config.frame == "world" else "body"
         g_d = geo.displace_pose(self._g_d, twist * self.config.dt, frame)
-        self._g_d = self._limit_lead(g_d)
+        self._g_d = self._limit_workspace(self._limit_lead(g_d))
         action = pack(POSE_KEYS, geo.pose_to_pos_rot6d(self._g_d))
         action.update(pack(GAIN_KEYS, self.modes.gains))
         action[GRIPPER_KEY] = self._gripper
@@ -330,8 +333,8 @@ class EEPoseTeleop(Teleoperator):
                 f"{self.name}: no pose to integrate from. The teleoperator emits absolute end-effector "
                 "targets and needs the robot's measured pose: the robot must publish it on feedback channel "
                 f"{self.config.feedback_channel!r} (equicontact_sim does), or call "
-                "teleop.send_feedback({'ee.x': ..., ..., 'ee.r6d_5': ...}), or set "
-                "--teleop.initial_pose='[x, y, z, r6d_0, ..., r6d_5]'."
+                "teleop.send_feedback({'x': ..., 'y': ..., ..., 'r32': ...}), or set "
+                "--teleop.initial_pose='[x, y, z, r11, r21, r31, r12, r22, r32]'."
             )
         self._g_d = geo.pos_rot6d_to_pose(np.asarray(self.config.initial_pose, dtype=np.float64))
 
@@ -343,6 +346,13 @@ class EEPoseTeleop(Teleoperator):
         if dist > self.config.max_lead_m:
             g_d = g_d.copy()
             g_d[:3, 3] = self._measured[:3, 3] + lead * (self.config.max_lead_m / dist)
+        return g_d
+
+    def _limit_workspace(self, g_d: np.ndarray) -> np.ndarray:
+        if self._workspace is None:
+            return g_d
+        g_d = g_d.copy()
+        g_d[:3, 3] = np.clip(g_d[:3, 3], self._workspace[0], self._workspace[1])
         return g_d
 
     # ------------------------------------------------------------------ device hooks

@@ -8,7 +8,7 @@ a named channel and the teleoperator reads it on each ``get_action``:
 
 * :class:`~lerobot_equicontact.robots.EquiContactSim` publishes on ``"equicontact_sim"``;
 * any other robot (or a custom loop) can do the same with :func:`publish`, or call the
-  teleoperator's ``send_feedback({"ee.x": ..., "ee.r6d_5": ...})`` (LeRobot's API).
+  teleoperator's ``send_feedback({"x": ..., ..., "r32": ...})`` (LeRobot's API).
 
 ``episode`` is an integer that changes whenever the robot's scene is reset: the teleoperator
 re-anchors its desired pose to the measured one when it sees a new value.
@@ -28,18 +28,22 @@ class PoseFeedback:
     pose: np.ndarray  # (4, 4) measured end-effector pose in the world
     episode: int
     stamp: float
+    # Optional box (low (3), high (3)) the robot accepts desired positions in; teleops clamp to it.
+    workspace: tuple[np.ndarray, np.ndarray] | None = None
 
 
 _lock = threading.Lock()
 _channels: dict[str, PoseFeedback] = {}
 
 
-def publish(channel: str, pose: np.ndarray, episode: int = 0) -> None:
+def publish(channel: str, pose: np.ndarray, episode: int = 0, workspace=None) -> None:
     pose = np.array(pose, dtype=np.float64)
     if pose.shape != (4, 4):
         raise ValueError(f"pose: expected a (4, 4) homogeneous matrix, got shape {pose.shape}.")
+    if workspace is not None:
+        workspace = (np.asarray(workspace[0], dtype=np.float64), np.asarray(workspace[1], dtype=np.float64))
     with _lock:
-        _channels[channel] = PoseFeedback(pose, int(episode), time.monotonic())
+        _channels[channel] = PoseFeedback(pose, int(episode), time.monotonic(), workspace)
 
 
 def latest(channel: str) -> PoseFeedback | None:

@@ -1,0 +1,41 @@
+"""Configuration of the simulated peg-in-hole robot for ``lerobot-record`` (``--robot.type=equicontact_sim``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.robots.config import RobotConfig
+
+from ..datasets.schema import WRIST_CAMERAS
+
+
+@RobotConfig.register_subclass("equicontact_sim")
+@dataclass(kw_only=True)
+class EquiContactSimConfig(RobotConfig):
+    # PegInHoleEnv options (see lerobot_equicontact.envs.PegInHoleEnv)
+    variant: str = "arm"  # "arm" (torque-controlled Panda) or "floating" (floating tool, faster)
+    controller: str = "gac"
+    image_size: int = 128
+    # Simulated cameras (not `cameras`: RobotConfig reserves that name for a dict of CameraConfig).
+    camera_names: list[str] = field(default_factory=lambda: list(WRIST_CAMERAS))
+    preset: str = "flat_in_dist"
+    reference: str = "ground_truth"  # or "noisy"
+    # Scene k (k = 0, 1, ...) is reset with seed + k, so a recording session is reproducible.
+    seed: int = 0
+    # Sim steps per scene before the env stops accepting actions (long: record's episode_time_s rules).
+    max_episode_steps: int = 100_000
+    # A pause longer than this between two observations means lerobot-record saved an episode:
+    # the scene is reset for the next one. None: only the teleop's reset key resets the scene.
+    reset_on_pause_s: float | None = 1.0
+    # In-process channel on which the measured pose is published for our teleoperators.
+    feedback_channel: str = "equicontact_sim"
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.variant not in ("arm", "floating"):
+            raise ValueError(f"variant: expected 'arm' or 'floating', got {self.variant!r}.")
+        bad = [c for c in self.camera_names if c not in WRIST_CAMERAS + ("external_left", "external_right")]
+        if bad:
+            raise ValueError(f"camera_names: unknown cameras {bad}; the dataset schema uses {list(WRIST_CAMERAS)}.")
+        if self.reset_on_pause_s is not None and not self.reset_on_pause_s > 0:
+            raise ValueError(f"reset_on_pause_s: must be > 0 s or None, got {self.reset_on_pause_s}.")
