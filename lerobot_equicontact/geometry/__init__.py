@@ -38,6 +38,7 @@ from .lie import (
 )
 from .rotations import (
     euler_xyz_to_matrix,
+    matrix_to_euler_xyz,
     matrix_to_quat,
     matrix_to_rot6d,
     matrix_to_rotvec,

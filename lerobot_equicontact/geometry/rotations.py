@@ -200,3 +200,21 @@ __all__ = [
     "euler_xyz_to_matrix",
     "project_to_rotation",
 ]
+
+
+def matrix_to_euler_xyz(R: Any) -> Any:
+    """Inverse of :func:`euler_xyz_to_matrix`: ``R = Rz(c) Ry(b) Rx(a)`` -> ``(a, b, c)`` ``(..., 3)`` rad.
+
+    Extrinsic x-y-z (scipy ``"xyz"``), which is also URDF's ``rpy`` convention. ``b`` is in
+    ``[-pi/2, pi/2]``; at the gimbal lock (``|cos b| ~ 0``) ``a`` is set to 0 and ``c`` absorbs the
+    remaining rotation about z.
+    """
+    R = as_array(R)
+    check_rotation(R, "R")
+    xp = backend(R)
+    cb = xp.sqrt(R[..., 0, 0] ** 2 + R[..., 1, 0] ** 2)
+    b = xp.atan2(-R[..., 2, 0], cb)
+    locked = cb < 1e-9
+    a = xp.where(locked, xp.zeros_like(cb), xp.atan2(R[..., 2, 1], R[..., 2, 2]))
+    c = xp.where(locked, xp.atan2(-R[..., 0, 1], R[..., 1, 1]), xp.atan2(R[..., 1, 0], R[..., 0, 0]))
+    return xp.stack([a, b, c], -1)
