@@ -3,17 +3,17 @@
 :class:`RegistrationReference` estimates the reference (hole) frame from a segmented platform
 cloud:
 
-1. **Global initialisation** (equivariant): the cloud's principal frame (centroid, covariance
-   axes; :func:`~lerobot_equicontact.geometry.alignment.principal_frame`). The smallest-variance
-   axis is the board normal; its sign is chosen by the third moment, which points into the board
-   because the visible side faces and hole walls lie behind the top face. Both normal signs are
-   tried anyway, each with ``num_yaw`` in-plane rotations spanning the template's 90-degree
-   symmetry period (a square board has no preferred in-plane PCA axis).
+1. **Global initialisation** (equivariant): the cloud's principal frame (covariance axes;
+   :func:`~lerobot_equicontact.geometry.alignment.principal_frame`). The smallest-variance axis is
+   the board normal; both of its signs are tried (the underside is visible when the board is held
+   up), each with ``num_yaw`` in-plane rotations spanning the template's 90-degree symmetry
+   period (a square board has no preferred in-plane PCA axis), and the origin placed on the
+   hypothesised top face (see :meth:`RegistrationReference._initial_poses`).
 2. **ICP refinement**: trimmed point-to-plane ICP against a dense template with exact normals
    (:mod:`.template`), nearest neighbours by :class:`scipy.spatial.cKDTree` on the template; each
    Gauss-Newton step solves the 6x6 normal equations for a twist and updates the pose with
-   ``se3_exp``. Every hypothesis is refined for a few iterations; the best few are refined to
-   convergence (coarse-to-fine).
+   ``se3_exp``. Every hypothesis is refined for a few iterations; the best few of each normal
+   sign are refined to convergence (coarse-to-fine).
 3. **Scoring**: truncated quadratic of point-to-point distances,
    ``E = mean_i min(d_i, tau)^2 / tau^2`` (0 = perfect fit, 1 = nothing fits); candidates and
    energies are returned sorted by ``E``.
@@ -79,8 +79,9 @@ class RegistrationConfig:
     num_yaw: int = 6  # initial in-plane rotations per normal sign, over the 90-degree period
     coarse_iters: int = 8
     fine_iters: int = 30
-    num_refine: int = 3  # hypotheses refined to convergence
+    num_refine: int = 2  # hypotheses per normal sign refined to convergence
     trim_distance: float = 0.01  # m: correspondences farther than this are ignored (tau)
+    coarse_trim_distance: float = 0.03  # m: wider trimming for the first coarse iterations
     damping: float = 1e-6
     tie_tolerance: float = 0.003  # energies within this of the best are ties, broken by the nominal pose
     symmetry_order: int = 4
@@ -115,12 +116,13 @@ class RegistrationReference(ReferenceProvider):
         _, d, _ = self._residuals(pose, scene)
         return float(np.mean(np.minimum(d, tau) ** 2) / tau**2)
 
-    def _icp(self, pose: np.ndarray, scene: np.ndarray, iters: int) -> np.ndarray:
+    def _icp(self, pose: np.ndarray, scene: np.ndarray, iters: int, trim: float | None = None) -> np.ndarray:
         c = self.config
+        trim = c.trim_distance if trim is None else trim
         with geo.checks_disabled():
             for _ in range(iters):
                 local, d, idx = self._residuals(pose, scene)
-                inl = d < c.trim_distance
+                inl = d < trim
                 if inl.sum() < 6:
                     break
                 s, q, m = local[inl], self.template[idx[inl]], self.template_normals[idx[inl]]
@@ -136,16 +138,25 @@ class RegistrationReference(ReferenceProvider):
         return geo.make_pose(geo.project_to_rotation(pose[:3, :3]), pose[:3, 3])
 
     def _initial_poses(self, scene: np.ndarray) -> np.ndarray:
+        """Hypotheses: both normal signs x ``num_yaw`` yaws; origin on the hypothesised top face.
+
+        For a normal sign (template z = into the board), the top face is the extreme of the cloud
+        on the ``-z`` side: the origin's height is the 2nd percentile of ``x . z``, and its in-plane
+        position is the centroid of the points within 5 mm of that height (the visible top face,
+        centred on the hole when unoccluded). All of it is computed from the cloud, so equivariant.
+        """
         c = self.config
         F = principal_frame(scene)
-        R0 = F[:3, :3][:, [0, 1, 2]]
-        # template z (into the board) along the third principal axis; both signs
-        bases = [R0, R0 @ geo.rot_x(np.pi)]
         yaws = np.arange(c.num_yaw) * (2 * np.pi / c.symmetry_order) / c.num_yaw
         poses = []
-        for B in bases:
+        for B in (F[:3, :3], F[:3, :3] @ geo.rot_x(np.pi)):
+            z = B[:, 2]
+            h = scene @ z
+            top = np.percentile(h, 2.0)
+            near = scene[h < top + 0.005]
+            origin = near.mean(0) + (top - near.mean(0) @ z) * z
             for Rz in geo.rot_z(yaws):
-                poses.append(geo.make_pose(B @ Rz, F[:3, 3]))
+                poses.append(geo.make_pose(B @ Rz, origin))
         return np.stack(poses)
 
     # -- provider API ---------------------------------------------------------------------------
@@ -156,14 +167,20 @@ class RegistrationReference(ReferenceProvider):
         if len(pts) > c.max_scene_points:
             pts = pts[np.sort(rng.choice(len(pts), c.max_scene_points, replace=False))]
         inits = self._initial_poses(pts)
-        coarse = [self._icp(g, pts, c.coarse_iters) for g in inits]
+        coarse = [self._icp(self._icp(g, pts, c.coarse_iters, c.coarse_trim_distance), pts, c.coarse_iters // 2)
+                  for g in inits]
         coarse_e = np.array([self._energy(g, pts) for g in coarse])
-        order = np.argsort(coarse_e, kind="stable")
-        fine = [self._icp(coarse[i], pts, c.fine_iters) for i in order[: c.num_refine]]
-        cands = np.stack(fine + [coarse[i] for i in order[c.num_refine:]])
-        energies = np.array([self._energy(g, pts) for g in fine] + list(coarse_e[order[c.num_refine:]]))
+        # refine the best few of each normal sign: coarse energies of the two signs are not comparable yet
+        n_fam = len(inits) // 2
+        chosen = [f * n_fam + int(i) for f in (0, 1)
+                  for i in np.argsort(coarse_e[f * n_fam:(f + 1) * n_fam], kind="stable")[: c.num_refine]]
+        rest = [i for i in range(len(inits)) if i not in chosen]
+        fine = [self._icp(coarse[i], pts, c.fine_iters) for i in chosen]
+        cands = np.stack(fine + [coarse[i] for i in rest])
+        energies = np.array([self._energy(g, pts) for g in fine] + list(coarse_e[rest]))
+        refined = np.arange(len(cands)) < len(fine)
         srt = np.argsort(energies, kind="stable")
-        cands, energies = cands[srt], energies[srt]
+        cands, energies, refined = cands[srt], energies[srt], refined[srt]
         nominal = scene.nominal_pose
         best = 0
         if nominal is not None:
@@ -172,7 +189,7 @@ class RegistrationReference(ReferenceProvider):
             ties = np.flatnonzero(energies <= energies[0] + c.tie_tolerance)
             fits = [np.trace(R_nom.T @ resolve_yaw_symmetry(cands[i], nominal, c.symmetry_order)[:3, :3]) for i in ties]
             best = int(ties[int(np.argmax(fits))])
-            if best >= c.num_refine:
+            if not refined[best]:
                 cands[best] = self._icp(cands[best], pts, c.fine_iters)
                 energies[best] = self._energy(cands[best], pts)
         pose = resolve_yaw_symmetry(cands[best], nominal, c.symmetry_order)

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lerobot_equicontact import geometry as geo
+from lerobot_equicontact.envs import scene as _sim  # light: constants of the simulator's MJCF
 
 BOARD_GRAY = (0.78, 0.78, 0.78)
 TAPE_BLUE = (0.10, 0.30, 0.85)
@@ -27,14 +28,17 @@ WALL_GRAY = (0.55, 0.55, 0.55)
 
 @dataclass(frozen=True)
 class PlatformGeometry:
-    """Dimensions in metres (defaults: the EquiContact/robosuite hole, 150x150x30 mm, 30 mm hole)."""
+    """Dimensions in metres; defaults are the simulator's board (:mod:`lerobot_equicontact.envs.scene`:
+    180x180x40 mm, a 26 mm square hole 30 mm deep, for the default 1 mm clearance; the 2 mm chamfer
+    is ignored). The EquiContact/robosuite hole would be ``PlatformGeometry(0.15, 0.03, 0.03, 0.03)``.
+    """
 
-    board_size: float = 0.15
-    thickness: float = 0.03
-    hole_size: float = 0.03
-    hole_depth: float = 0.03
-    tape_gap: float = 0.01  # from the hole edge to the inner edge of the tape
-    tape_width: float = 0.01
+    board_size: float = 2 * _sim.BOARD_HALF
+    thickness: float = _sim.BOARD_THICKNESS
+    hole_size: float = _sim.PEG_SIDE + 0.001
+    hole_depth: float = _sim.HOLE_DEPTH
+    tape_gap: float = _sim.TAPE_INNER_HALF - (_sim.PEG_SIDE + 0.001) / 2  # hole edge -> inner tape edge
+    tape_width: float = _sim.TAPE_WIDTH
 
     def __post_init__(self) -> None:
         if not 0 < self.hole_size < self.board_size:
@@ -43,8 +47,8 @@ class PlatformGeometry:
             raise ValueError(f"PlatformGeometry: need 0 < hole_depth <= thickness, got {self.hole_depth}, {self.thickness}.")
 
 
-def _faces(geom: PlatformGeometry) -> list[tuple[str, float, callable]]:
-    """(name, area, sampler(n, rng) -> (points, normals)) for each visible face of the board."""
+def _faces(geom: PlatformGeometry, include_underside: bool) -> list[tuple[str, float, callable]]:
+    """(name, area, sampler(n, rng) -> (points, normals)) for each face of the board."""
     L, T, h, d = geom.board_size / 2, geom.thickness, geom.hole_size / 2, geom.hole_depth
 
     def top(n, rng):
@@ -78,6 +82,10 @@ def _faces(geom: PlatformGeometry) -> list[tuple[str, float, callable]]:
             return p, nrm
         return f
 
+    def underside(n, rng):
+        xy = rng.uniform(-L, L, size=(n, 2))
+        return np.c_[xy, np.full(n, T)], np.tile([0.0, 0.0, 1.0], (n, 1))
+
     def bottom(n, rng):
         xy = rng.uniform(-h, h, size=(n, 2))
         return np.c_[xy, np.full(n, d)], np.tile([0.0, 0.0, -1.0], (n, 1))
@@ -86,7 +94,9 @@ def _faces(geom: PlatformGeometry) -> list[tuple[str, float, callable]]:
     faces += [(f"side{a}{s:+d}", 2 * L * T, side(a, s)) for a in (0, 1) for s in (1, -1)]
     faces += [(f"wall{a}{s:+d}", 2 * h * d, wall(a, s)) for a in (0, 1) for s in (1, -1)]
     if d < T:
-        faces.append(("bottom", 4 * h * h, bottom))
+        faces.append(("hole_bottom", 4 * h * h, bottom))
+    if include_underside:
+        faces.append(("underside", 4 * L * L, underside))
     return faces
 
 
@@ -103,15 +113,16 @@ def _colors(points: np.ndarray, geom: PlatformGeometry) -> np.ndarray:
 
 
 def sample_template(
-    n_points: int = 4000, geom: PlatformGeometry | None = None, seed: int = 0
+    n_points: int = 4000, geom: PlatformGeometry | None = None, seed: int = 0, include_underside: bool = True
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Area-uniform samples of the board's visible surfaces (not the face resting on the table).
+    """Area-uniform samples of the board's surfaces: top face, sides, hole walls and bottom, and
+    (``include_underside``) the face opposite the top, visible when the board is held up (``x90``).
 
     Returns ``(points (n,3), outward normals (n,3), colours (n,3))`` in the reference frame.
     """
     geom = geom or PlatformGeometry()
     rng = np.random.default_rng(seed)
-    faces = _faces(geom)
+    faces = _faces(geom, include_underside)
     areas = np.array([a for _, a, _ in faces])
     counts = rng.multinomial(n_points, areas / areas.sum())
     pts, nrm = [], []

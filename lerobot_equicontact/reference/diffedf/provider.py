@@ -1,0 +1,131 @@
+"""``DiffEDFReference``: the Diff-EDF reference provider (sampling + EquiContact's post-processing).
+
+``estimate(scene)``:
+
+1. validate and subsample the cloud (seeded random indices: coordinate-free, hence equivariant);
+2. encode it into the descriptor field;
+3. draw ``num_samples`` (20, as the paper) initial poses around the cloud's principal frame ``F``
+   (centroid; normal = smallest-variance axis, oriented into the board by the third moment or by
+   the nominal pose's z axis when one is given): ``T_k = F Rz(u_k) exp([n_p; n_r])`` with a uniform
+   yaw ``u_k`` and Gaussian offsets; all randomness is seeded and body-frame, so the initial set
+   moves with the scene;
+4. denoise them with the score model (:mod:`.sampler`) and rank them by the energy;
+5. post-process as EquiContact did (:func:`~lerobot_equicontact.reference.postprocess.postprocess_candidates`):
+   drop the 2 lowest/highest energies, average the tip positions and the orientations, resolve the
+   4-fold yaw symmetry with the nominal pose.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from lerobot_equicontact import geometry as geo
+from lerobot_equicontact.geometry.alignment import principal_frame
+
+from ..base import ReferenceEstimate, ReferenceProvider, SceneObservation
+from ..postprocess import postprocess_candidates
+from ..registration import validate_points
+from .config import DiffEDFConfig
+from .model import DiffEDFModel
+from .sampler import denoise_poses, twist_scale
+
+
+class DiffEDFReference(ReferenceProvider):
+    """Reference provider backed by a :class:`DiffEDFModel` (trained or not)."""
+
+    needs_point_cloud = True
+
+    def __init__(self, model: DiffEDFModel | None = None, config: DiffEDFConfig | None = None,
+                 num_samples: int | None = None, num_steps: int | None = None):
+        if model is None:
+            model = DiffEDFModel(config or DiffEDFConfig())
+        elif config is not None:
+            raise ValueError("DiffEDFReference: pass a model or a config, not both (the model carries its config).")
+        self.model = model.eval()
+        self.num_samples = num_samples or model.config.num_samples
+        self.num_steps = num_steps or model.config.num_steps
+        self._seed = model.config.seed
+
+    @property
+    def config(self) -> DiffEDFConfig:
+        return self.model.config
+
+    @classmethod
+    def from_pretrained(cls, pretrained_model_name_or_path: str, **kwargs) -> DiffEDFReference:
+        """Load a checkpoint folder or Hub repo id (``huggingface_hub`` download, honours ``HF_HUB_OFFLINE``).
+
+        Keyword arguments ``num_samples`` / ``num_steps`` go to the provider, the rest to
+        :meth:`DiffEDFModel.from_pretrained` (``revision``, ``cache_dir``, ``force_download``...).
+        """
+        provider_kw = {k: kwargs.pop(k) for k in ("num_samples", "num_steps") if k in kwargs}
+        return cls(DiffEDFModel.from_pretrained(pretrained_model_name_or_path, **kwargs), **provider_kw)
+
+    def save_pretrained(self, save_directory, **kwargs):
+        return self.model.save_pretrained(save_directory, **kwargs)
+
+    def reset(self, seed: int | None = None) -> None:
+        self._seed = self.config.seed if seed is None else int(seed)
+
+    # -- steps ----------------------------------------------------------------------------------
+    def _dtype(self) -> torch.dtype:
+        return next(self.model.parameters()).dtype
+
+    def _prepare(self, scene: SceneObservation, rng: np.random.Generator):
+        pts = validate_points(scene.points, "SceneObservation.points")
+        cols = None
+        if scene.colors is not None:
+            cols = np.asarray(scene.colors, float)
+            if cols.shape != pts.shape:
+                raise ValueError(f"SceneObservation.colors: expected shape {pts.shape} (one RGB in [0, 1] per point), got {cols.shape}.")
+            if not np.isfinite(cols).all():
+                raise ValueError("SceneObservation.colors: contains NaN/inf.")
+            if cols.max() > 1.0 + 1e-6:
+                raise ValueError("SceneObservation.colors: values above 1; pass RGB in [0, 1] (divide uint8 colours by 255).")
+        if len(pts) > self.config.max_input_points:
+            idx = np.sort(rng.choice(len(pts), self.config.max_input_points, replace=False))
+            pts, cols = pts[idx], None if cols is None else cols[idx]
+        return pts, cols
+
+    def initial_poses(self, points: np.ndarray, nominal: np.ndarray | None, generator: torch.Generator) -> torch.Tensor:
+        """``(K, 4, 4)`` initial poses around the principal frame (see the module docstring)."""
+        cfg, dt = self.config, self._dtype()
+        F = principal_frame(points)
+        if nominal is not None and np.asarray(nominal)[:3, 2] @ F[:3, 2] < 0:
+            F = F @ geo.make_pose(geo.rot_x(np.pi), np.zeros(3))
+        K = self.num_samples
+        yaw = torch.rand(K, generator=generator, dtype=torch.float64) * (2 * np.pi)
+        noise = torch.randn(K, 6, generator=generator, dtype=torch.float64)
+        tw = torch.cat([noise[:, :3] * cfg.sigma_trans * cfg.sigma_max,
+                        torch.cat([noise[:, 3:5] * cfg.init_tilt, torch.zeros(K, 1, dtype=torch.float64)], 1)], 1)
+        with geo.checks_disabled():
+            spin = geo.make_pose(geo.rot_z(yaw), torch.zeros(K, 3, dtype=torch.float64))
+            T = torch.as_tensor(F) @ spin @ geo.se3_exp(tw)
+        return T.to(dt)
+
+    @torch.no_grad()
+    def sample(self, scene: SceneObservation) -> tuple[np.ndarray, np.ndarray]:
+        """Denoised candidates ``(K, 4, 4)`` sorted by energy, and their energies ``(K,)``."""
+        rng = np.random.default_rng(self._seed)
+        gen = torch.Generator().manual_seed(self._seed)
+        pts, cols = self._prepare(scene, rng)
+        dt = self._dtype()
+        P = torch.as_tensor(pts, dtype=dt)
+        C = None if cols is None else torch.as_tensor(cols, dtype=dt)
+        encoded = self.model.encode(P, C)
+        T0 = self.initial_poses(pts, scene.nominal_pose, gen)
+        T = denoise_poses(self.model, encoded, T0, generator=gen, num_steps=self.num_steps)
+        E = self.model.energy(encoded, T)
+        order = torch.argsort(E, stable=True)
+        cands = T[order].double().numpy()
+        cands = geo.make_pose(geo.project_to_rotation(cands[:, :3, :3]), cands[:, :3, 3])
+        return cands, E[order].double().numpy()
+
+    def estimate(self, scene: SceneObservation) -> ReferenceEstimate:
+        cands, energies = self.sample(scene)
+        cfg = self.config
+        pose = postprocess_candidates(
+            cands, energies, mode="place", tip_offset=cfg.tip_offset, nominal=scene.nominal_pose,
+            trim=cfg.trim, require_down=cfg.require_down, symmetry_order=cfg.symmetry_order,
+        )
+        return ReferenceEstimate(pose=pose, candidates=cands, energies=energies)
