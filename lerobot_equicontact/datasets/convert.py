@@ -73,7 +73,10 @@ def ee_features(src_features: dict[str, dict]) -> dict[str, dict]:
         if key in (schema.REFERENCE_POSE, schema.WRENCH):
             continue
         if key == schema.STATE:
-            out[key] = {"dtype": "float32", "shape": [schema.EE_STATE_DIM], "names": GCEV_NAMES + WRENCH_NAMES}
+            if schema.WRENCH in src_features:
+                out[key] = {"dtype": "float32", "shape": [schema.EE_STATE_DIM], "names": GCEV_NAMES + WRENCH_NAMES}
+            else:  # GCEV only (sources without F/T, e.g. joint-space datasets of the pick stage)
+                out[key] = {"dtype": "float32", "shape": [schema.REL_POSE_DIM], "names": GCEV_NAMES}
             out[schema.EE_POSE_IN_REF] = {"dtype": "float32", "shape": [schema.WORLD_POSE_DIM], "names": POSE9_NAMES}
         elif key == schema.ACTION:
             out[key] = {"dtype": "float32", "shape": [schema.EE_ACTION_DIM], "names": EE_ACTION_NAMES}
@@ -82,21 +85,28 @@ def ee_features(src_features: dict[str, dict]) -> dict[str, dict]:
     return out
 
 
-def validate_world_features(features: dict[str, dict], fps: int, expected_fps: int | None) -> None:
-    """Raise :class:`DatasetConversionError` naming what is missing or malformed."""
+def validate_world_features(features: dict[str, dict], fps: int, expected_fps: int | None, require_wrench: bool = True) -> None:
+    """Raise :class:`DatasetConversionError` naming what is missing or malformed.
+
+    ``require_wrench=False`` (joint-space sources) accepts a source without ``observation.wrench``;
+    its converted state is then the GCEV alone (6).
+    """
+    required = dict(REQUIRED_WORLD_FEATURES)
+    if not require_wrench and schema.WRENCH not in features:
+        required.pop(schema.WRENCH)
     if schema.EE_POSE_IN_REF in features:
         raise DatasetConversionError(
             f"source has {schema.EE_POSE_IN_REF}: it is already converted to the end-effector frame "
             "(convert the original world-frame dataset instead)."
         )
-    missing = [k for k in REQUIRED_WORLD_FEATURES if k not in features]
+    missing = [k for k in required if k not in features]
     if missing:
         raise DatasetConversionError(
             f"source dataset lacks the world-frame feature(s) {missing}. A world-frame EquiContact dataset "
             f"needs {', '.join(f'{k} ({d})' for k, d in REQUIRED_WORLD_FEATURES.items())}; see "
             "lerobot_equicontact/datasets/schema.py (joint-space datasets: pass --urdf and --ee-frame)."
         )
-    for key, dim in REQUIRED_WORLD_FEATURES.items():
+    for key, dim in required.items():
         shape = tuple(features[key]["shape"])
         if shape != (dim,):
             raise DatasetConversionError(
@@ -129,7 +139,7 @@ def convert_arrays(columns: dict[str, np.ndarray], where: Callable[[int], str] =
         i = int(np.argmax((gains <= 0).any(-1)))
         raise DatasetConversionError(f"{schema.ACTION}[9:] (admittance gains): non-positive stiffness at {where(i)}; gains are linear N/m, N*m/rad > 0.")
     with geo.checks_disabled():
-        state, ee_in_ref = frames.world_to_ee_observation(cols[schema.STATE], cols[schema.REFERENCE_POSE], cols[schema.WRENCH])
+        state, ee_in_ref = frames.world_to_ee_observation(cols[schema.STATE], cols[schema.REFERENCE_POSE], cols.get(schema.WRENCH))
         action = frames.world_to_ee_action(cols[schema.STATE], cols[schema.ACTION])
     return {
         schema.STATE: state.astype(np.float32),
@@ -189,7 +199,7 @@ def convert_dataset(
         world_feats, column_fn = source_transform(src.meta, src_root)
     else:
         world_feats, column_fn = src_features, _stored_world_columns
-    validate_world_features(world_feats, src.meta.fps, expected_fps)
+    validate_world_features(world_feats, src.meta.fps, expected_fps, require_wrench=source_transform is None)
     new_features = ee_features(src_features if source_transform is None else world_feats)
 
     out_root.parent.mkdir(parents=True, exist_ok=True)
