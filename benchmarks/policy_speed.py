@@ -12,8 +12,11 @@ Measured, each as the median over the timed repetitions, policies interleaved to
 * training step: forward + backward + AdamW step (``policy.train()``), batch 8;
 * ACT chunk prediction: ``predict_action_chunk`` at batch 1 (ACT's default chunked execution);
 * G-CompACT closed-loop step: ``select_action`` with temporal ensembling (a prediction every step),
-  batch 1, under ``torch.inference_mode`` — plain, and with the inference-only speed-ups of
-  ``GCompactPolicy.optimize_for_inference()`` (batch norms folded into convolutions, channels-last).
+  batch 1, under ``torch.inference_mode`` — plain, with the inference-only speed-ups of
+  ``GCompactPolicy.optimize_for_inference()`` (batch norms folded into convolutions, channels-last),
+  and additionally under ``torch.autocast("cpu", dtype=torch.bfloat16)`` (pays off on CPUs with
+  AVX512-BF16/AMX; the printed action difference shows its cost in accuracy);
+* the ResNet-18 trunk alone on the two cameras, to show where the time goes.
 
 Prints a Markdown table; ratios are G-CompACT / ACT from this run.
 """
@@ -45,10 +48,10 @@ def features(image_size: int) -> tuple[dict, dict]:
     return inputs, {schema.ACTION: PolicyFeature(FeatureType.ACTION, (12,))}
 
 
-def make_policies(image_size: int, chunk: int) -> tuple[ACTPolicy, GCompactPolicy]:
+def make_policies(image_size: int, chunk: int, **sizes) -> tuple[ACTPolicy, GCompactPolicy]:
     inputs, outputs = features(image_size)
     common = dict(input_features=inputs, output_features=outputs, device="cpu", pretrained_backbone_weights=None,
-                  chunk_size=chunk)
+                  chunk_size=chunk, **sizes)
     torch.manual_seed(0)
     act = ACTPolicy(ACTConfig(n_action_steps=chunk, **common))
     gc = GCompactPolicy(GCompactConfig(text_encoder=None, reference_noise=False, n_action_steps=1,
@@ -90,10 +93,15 @@ def main() -> None:
     parser.add_argument("--image-size", type=int, default=128)
     parser.add_argument("--chunk", type=int, default=60)
     parser.add_argument("--threads", type=int, default=int(os.environ.get("OMP_NUM_THREADS", 2)))
+    parser.add_argument("--dim-model", type=int, default=512, help="ACT default 512")
+    parser.add_argument("--dim-feedforward", type=int, default=3200, help="ACT default 3200")
+    parser.add_argument("--n-encoder-layers", type=int, default=4, help="ACT default 4")
+    parser.add_argument("--skip-train", action="store_true", help="time inference only")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    sizes = dict(dim_model=args.dim_model, dim_feedforward=args.dim_feedforward, n_encoder_layers=args.n_encoder_layers)
 
-    act, gc = make_policies(args.image_size, args.chunk)
+    act, gc = make_policies(args.image_size, args.chunk, **sizes)
     train_data = batch(args.batch_size, args.image_size, args.chunk, with_action=True)
     policies = {"act": act, "gcompact": gc}
     steps = {}
@@ -101,24 +109,33 @@ def main() -> None:
         policy.train()
         optimizer = torch.optim.AdamW(policy.get_optim_params(), lr=1e-5, weight_decay=1e-4)
         steps[name] = train_step_fn(policy, optimizer, train_data)
-        steps[name]()  # warm-up
-    train = {name: [] for name in policies}
-    for _ in range(args.train_steps):
+        if not args.skip_train:
+            steps[name]()  # warm-up
+    train = {name: [] if not args.skip_train else [float("nan")] for name in policies}
+    for _ in range(0 if args.skip_train else args.train_steps):
         for name in policies:
             train[name].append(timed(steps[name]))
 
     obs = batch(1, args.image_size, args.chunk, with_action=False)
     act.eval(), gc.eval()
-    gc_fast = make_policies(args.image_size, args.chunk)[1]
+    gc_fast = make_policies(args.image_size, args.chunk, **sizes)[1]
     gc_fast.load_state_dict(gc.state_dict())
     gc_fast.eval()
     gc_fast.optimize_for_inference()
-    infer = {"act chunk": [], "gcompact step": [], "gcompact step (optimized)": []}
+    infer = {"act chunk": [], "gcompact step": [], "gcompact step (optimized)": [],
+             "gcompact step (optimized, bf16)": [], "trunk, 2 cameras": []}
+
+    def bf16_step():
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            return gc_fast.select_action(obs)
+
     with torch.inference_mode():
         calls = {
             "act chunk": lambda: act.predict_action_chunk(obs),
             "gcompact step": lambda: gc.select_action(obs),
             "gcompact step (optimized)": lambda: gc_fast.select_action(obs),
+            "gcompact step (optimized, bf16)": bf16_step,
+            "trunk, 2 cameras": lambda: [gc.model.backbone.trunk(obs[k]) for k in CAMS],
         }
         gc.reset(), gc_fast.reset()
         for fn in calls.values():
@@ -128,11 +145,15 @@ def main() -> None:
                 infer[name].append(timed(fn))
         # the optimisation is exact up to float rounding
         gc.reset(), gc_fast.reset()
-        max_diff = (gc.predict_action_chunk(obs) - gc_fast.predict_action_chunk(obs)).abs().max().item()
+        reference = gc.predict_action_chunk(obs)
+        max_diff = (reference - gc_fast.predict_action_chunk(obs)).abs().max().item()
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            bf16_diff = (reference - gc_fast.predict_action_chunk(obs).float()).abs().max().item()
 
     med = {k: statistics.median(v) for k, v in {**train, **infer}.items()}
     print(f"torch {torch.__version__}, {args.threads} threads, {platform.processor() or platform.machine()}, "
-          f"batch {args.batch_size}, images 2x{args.image_size}^2, chunk {args.chunk}")
+          f"batch {args.batch_size}, images 2x{args.image_size}^2, chunk {args.chunk}, dim_model {args.dim_model}, "
+          f"dim_feedforward {args.dim_feedforward}, encoder layers {args.n_encoder_layers}")
     print("\n| measurement | ACT | G-CompACT | ratio |\n|---|---:|---:|---:|")
     print(f"| training step (batch {args.batch_size}) | {med['act'] * 1e3:.0f} ms | {med['gcompact'] * 1e3:.0f} ms "
           f"| {med['gcompact'] / med['act']:.2f}x |")
@@ -140,7 +161,11 @@ def main() -> None:
           f"| {med['gcompact step'] * 1e3:.1f} ms | {med['gcompact step'] / med['act chunk']:.2f}x |")
     print(f"| G-CompACT step, optimize_for_inference() | | {med['gcompact step (optimized)'] * 1e3:.1f} ms "
           f"| {med['gcompact step (optimized)'] / med['act chunk']:.2f}x |")
-    print(f"\nmax |action difference| plain vs optimized: {max_diff:.2e} (normalized units)")
+    print(f"| G-CompACT step, optimize_for_inference() + bf16 autocast | | "
+          f"{med['gcompact step (optimized, bf16)'] * 1e3:.1f} ms | {med['gcompact step (optimized, bf16)'] / med['act chunk']:.2f}x |")
+    print(f"| of which: ResNet-18 trunk on the 2 cameras (plain) | | {med['trunk, 2 cameras'] * 1e3:.1f} ms | |")
+    print(f"\nmax |action difference| vs plain (normalized units): optimized {max_diff:.2e}, "
+          f"optimized + bf16 {bf16_diff:.2e}")
 
 
 if __name__ == "__main__":
