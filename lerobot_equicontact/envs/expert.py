@@ -12,7 +12,7 @@ Phases (hole frame, ``z`` into the hole, the surface at ``z = 0``):
    (slightly mis-estimated, ``align_noise``) hole centre with the peg axis along the hole axis;
 2. ``contact``: the target descends at 2 cm/s to ``CONTACT_PUSH`` below the surface (soft along
    ``z``: a ~3 N push); if the tip rests on the surface it spirals laterally (radius up to 4 mm);
-3. ``insert``: once the tip is ``ENTER_DEPTH`` inside, the target goes to the bottom plus
+3. ``insert``: once the tip is ``ENTER_DEPTH`` below the surface (on the chamfer or inside), the target goes to the bottom plus
    ``INSERT_PUSH`` at the true centre (soft laterally, stiff along ``z``).
 """
 
@@ -27,7 +27,7 @@ from . import scene as sc
 PRE_HEIGHT = 0.008
 CONTACT_PUSH = 0.012
 INSERT_PUSH = 0.006
-ENTER_DEPTH = 0.003
+ENTER_DEPTH = 0.0005  # below the surface: the tip is over the chamfer or in the hole
 MAX_SPEED = 0.08  # m/s
 MAX_ANGULAR_SPEED = np.deg2rad(45.0)  # rad/s
 DESCENT_SPEED = 0.02

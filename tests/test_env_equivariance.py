@@ -1,0 +1,91 @@
+"""Equivariance of env + controller: moving the platform by ``g_l`` and sending ``g_l``-moved
+world actions gives the same end-effector trajectory relative to the platform.
+
+Protocol: env A at the flat training pose ``P``, env B at ``g_l P`` with the same ``start_pose``.
+The expert drives A (align in free space, contact, insertion); B receives A's actions moved by
+``g_l`` (``g_d -> g_l g_d``, gains unchanged: they live in the desired frame). We compare
+``P^-1 g_A`` with ``(g_l P)^-1 g_B`` and the TCP-frame wrenches at every 30 Hz step.
+"""
+
+import os
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from lerobot_equicontact import geometry as geo  # noqa: E402
+from lerobot_equicontact.envs import PRESETS, PegInHoleEnv, ScriptedExpert  # noqa: E402
+from lerobot_equicontact.envs.presets import random_rotation  # noqa: E402
+
+START = geo.make_pose(geo.euler_xyz_to_matrix(np.deg2rad([4.0, -3.0, 5.0])), np.array([0.006, -0.004, -0.04]))
+
+
+def paired_rollout(variant, g_l, steps=200):
+    P = PRESETS["flat_in_dist"].platform_pose
+    env_a = PegInHoleEnv(variant=variant, cameras=())
+    env_b = PegInHoleEnv(variant=variant, cameras=())
+    obs_a, _ = env_a.reset(seed=0, options={"platform_pose": P, "start_pose": START})
+    obs_b, _ = env_b.reset(seed=0, options={"platform_pose": g_l @ P, "start_pose": START})
+    expert = ScriptedExpert(env_a, seed=0)
+    expert._offset = np.array([0.004, 0.003])  # miss the hole beyond the 2 mm chamfer: surface contact + search
+    rows, touched = [], False
+    for _ in range(steps):
+        a = expert.act(obs_a).astype(np.float64)
+        g_d = geo.pos_rot6d_to_pose(a[:9])
+        b = np.concatenate([geo.pose_to_pos_rot6d(g_l @ g_d), a[9:]])
+        obs_a, _, term_a, trunc_a, info_a = env_a.step(a)
+        obs_b, _, term_b, trunc_b, info_b = env_b.step(b)
+        ra, rb = env_a.ee_pose_in_hole(), env_b.ee_pose_in_hole()
+        touched = touched or env_a.data.ncon > 0  # "free space" = before the first tool-board contact
+        rows.append((
+            np.linalg.norm(ra[:3, 3] - rb[:3, 3]),
+            np.linalg.norm(geo.so3_log(ra[:3, :3].T @ rb[:3, :3])),
+            np.linalg.norm(env_a.external_wrench() - env_b.external_wrench()),
+            touched,
+        ))
+        if term_a or term_b or trunc_a:
+            break
+    assert info_a["is_success"] and info_b["is_success"] == info_a["is_success"]
+    rows = np.array(rows, dtype=np.float64)
+    free, contact = rows[rows[:, 3] == 0], rows[rows[:, 3] == 1]
+    assert len(free) > 5 and len(contact) > 5  # both regimes were exercised
+    return free, contact
+
+
+def _g_l_for(name, rng):
+    P = PRESETS["flat_in_dist"].platform_pose
+    if name == "random":
+        return geo.make_pose(random_rotation(rng), rng.uniform(-0.15, 0.15, 3))
+    return PRESETS[name].platform_pose @ geo.se3_inverse(P)
+
+
+@pytest.mark.parametrize("name", ["flat_ood", "tilted_30", "x135", "random"])
+def test_floating_env_is_equivariant(name):
+    """Floating tool: gravity is cancelled exactly by the inner controller's qfrc_bias and by the
+    F/T compensation, and the OSC, GAC and MuJoCo's box contacts are frame-independent, so the only
+    differences are floating-point round-off (float32 actions are re-expressed in float64), which
+    the contact solver amplifies mildly. Measured: ~1e-8 m, 1e-9 rad, 1e-4 N; tolerances are 1e-6 m
+    (1000x below the 1 mm clearance), 1e-5 rad and 0.01 N."""
+    free, contact = paired_rollout("floating", _g_l_for(name, np.random.default_rng(7)))
+    for rows in (free, contact):
+        assert rows[:, 0].max() < 1e-6
+        assert rows[:, 1].max() < 1e-5
+        assert rows[:, 2].max() < 1e-2
+
+
+@pytest.mark.slow
+def test_arm_env_is_equivariant_within_tracking_tolerance():
+    """Arm: the task-space law is equivariant but the Panda's joint configuration differs between
+    the two platform poses, so joint damping/armature seen through the Jacobian, the null-space
+    posture coupling and torque saturation differ; the end-effector tracking errors therefore
+    differ by up to the tracker's error (~1 mm measured in contact, ~0.03 mm in free space).
+    During the surface search the arm's contact bounces (sub-mm lift-offs) amplify these into
+    up to ~2.2 mm measured while sliding on the surface; after insertion the hole walls bring both
+    back together. Tolerances: 0.1 mm / 0.05 deg in free space, 3 mm / 0.5 deg while in contact,
+    1 mm at the end (the peg's lateral play is 0.5 mm)."""
+    free, contact = paired_rollout("arm", _g_l_for("tilted_30", None), steps=300)
+    assert free[:, 0].max() < 1e-4 and free[:, 1].max() < np.deg2rad(0.05)
+    assert contact[:, 0].max() < 3e-3 and contact[:, 1].max() < np.deg2rad(0.5)
+    assert contact[-1, 0] < 1e-3

@@ -1,0 +1,109 @@
+"""Physics sanity of the peg-in-hole env: F/T read-out, penetration, expert success, safety stop."""
+
+import os
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from lerobot_equicontact import geometry as geo  # noqa: E402
+from lerobot_equicontact.control import GainMode, gains_for  # noqa: E402
+from lerobot_equicontact.envs import PegInHoleEnv, ScriptedExpert  # noqa: E402
+from lerobot_equicontact.envs import scene as sc  # noqa: E402
+
+
+def run_expert(env, seed, options=None):
+    obs, info = env.reset(seed=seed, options=options)
+    expert = ScriptedExpert(env, seed=seed)
+    for _ in range(env.max_episode_steps):
+        obs, _, term, trunc, info = env.step(expert.act(obs))
+        if term or trunc:
+            break
+    return info
+
+
+@pytest.mark.parametrize("variant", ["floating", "arm"])
+def test_ft_sensor_reads_known_applied_wrench(variant):
+    """A wrench applied at the peg tip (xfrc_applied on the tool, moment shifted to its COM)
+    must read back in the TCP frame once the tracker has settled: F_tcp = [R^T f; R^T m]."""
+    env = PegInHoleEnv(variant=variant, cameras=(), controller="stiff", safety_force_limit=1e3)
+    obs, _ = env.reset(seed=1, options={"preset": "tilted_30"})
+    hold = np.concatenate([obs["agent_pos"], gains_for(GainMode.HIGH)])
+    tool = env.model.body("tool").id
+    f, m = np.array([4.0, -3.0, 6.0]), np.array([0.2, 0.1, -0.3])
+    for _ in range(2):
+        env.step(hold)
+    assert np.linalg.norm(env.external_wrench()) < 1e-3  # gravity-compensated at rest
+    d = env.data
+    d.xfrc_applied[tool, :3] = f
+    d.xfrc_applied[tool, 3:] = m + np.cross(d.site_xpos[env._tcp_id] - d.xipos[tool], f)
+    for _ in range(30):  # 1 s: the 50 rad/s inner tracker has settled
+        obs, *_ = env.step(hold)
+    R = env.ee_pose()[:3, :3]
+    # the xfrc moment arm uses the tip position at application time; the tracker deflects it by
+    # < 1 mm, which shifts the moment by < |f| * 1 mm = 8 mN m
+    np.testing.assert_allclose(obs["wrench"][:3], R.T @ f, atol=0.02)
+    np.testing.assert_allclose(obs["wrench"][3:], R.T @ m, atol=0.02)
+
+
+def test_expert_succeeds_floating_without_deep_penetration():
+    env = PegInHoleEnv(variant="floating", cameras=())
+    for seed in range(3):
+        info = run_expert(env, seed)
+        assert info["is_success"], info["failure_reason"]
+        assert info["tip_depth"] >= 0.8 * sc.HOLE_DEPTH and info["tip_lateral_error"] <= env.lateral_tolerance
+        # stiff contacts: the peg sinks into walls by only a fraction of the clearance
+        assert info["max_penetration"] < 0.5 * env.clearance
+
+
+@pytest.mark.parametrize("kwargs", [{"clearance": 0.0005}, {"peg_shape": "round"}])
+def test_expert_succeeds_tight_clearance_and_round_peg(kwargs):
+    env = PegInHoleEnv(variant="floating", cameras=(), **kwargs)
+    info = run_expert(env, 11)
+    assert info["is_success"], info["failure_reason"]
+    assert info["max_penetration"] < 0.5 * env.clearance
+
+
+def test_expert_succeeds_on_the_arm():
+    env = PegInHoleEnv(variant="arm", cameras=())
+    info = run_expert(env, 2, options={"preset": "x90"})
+    assert info["is_success"], info["failure_reason"]
+    assert info["max_penetration"] < 0.5 * env.clearance
+
+
+def _push_into_board(env, steps=60):
+    """Command a pose 3 cm below the board surface, 5 cm beside the hole."""
+    P = env.platform_pose
+    target = P @ geo.make_pose(np.eye(3), np.array([0.05, 0.0, 0.03]))
+    a = np.concatenate([geo.pose_to_pos_rot6d(target), gains_for(GainMode.HIGH)])
+    out = []
+    for _ in range(steps):
+        obs, _, term, trunc, info = env.step(a)
+        out.append((obs, info))
+        if term or trunc:
+            break
+    return term, info, out
+
+
+def test_stiff_mode_safety_stop_when_pushed_into_platform():
+    env = PegInHoleEnv(variant="floating", cameras=(), controller="stiff", safety_force_limit=30.0)
+    env.reset(seed=0, options={"start_pose": geo.make_pose(np.eye(3), np.array([0.05, 0.0, -0.01]))})
+    term, info, _ = _push_into_board(env)
+    assert term and info["failure_reason"] == "safety_stop"
+    assert info["max_force"] > 30.0
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(15))
+
+
+def test_gac_mode_complies_instead_of_safety_stop():
+    """Same push with admittance: the contact force settles near K_z * 3 cm (= 30 N for HIGH
+    gains, 1000 N/m) instead of growing with the tracker's stiffness; no safety stop."""
+    env = PegInHoleEnv(variant="floating", cameras=(), controller="gac")
+    env.reset(seed=0, options={"start_pose": geo.make_pose(np.eye(3), np.array([0.05, 0.0, -0.01]))})
+    term, info, out = _push_into_board(env, steps=90)
+    assert not term and info["failure_reason"] is None
+    fz = -out[-1][0]["wrench"][2]  # the board pushes back along -z of the tool
+    assert 25.0 < fz < 35.0
+    assert abs(info["tip_depth"]) < 0.5e-3  # resting on the surface
