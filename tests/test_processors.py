@@ -312,3 +312,13 @@ def test_steps_refuse_wrong_convention_use(rng):
         bad = dict(batch)
         bad.pop("observation.reference_pose")
         PolicyProcessorPipeline(steps=[steps.WorldToEEObservationStep()])(bad)
+
+
+def test_robot_action_processor_decodes_against_the_observed_pose(rng):
+    from lerobot_equicontact.processors.env_processors import make_equicontact_robot_action_processor
+
+    batch, w = _torch_batch(rng)
+    a12 = torch.tensor(frames.world_to_ee_action(w["state"], w["action"]), dtype=torch.float32)
+    out = make_equicontact_robot_action_processor()({"action": a12, "observation.state": batch["observation.state"]})
+    np.testing.assert_allclose(out["action"][:, :9].numpy(), w["action"][:, :9], atol=1e-5)
+    np.testing.assert_allclose(out["action"][:, 9:].numpy(), w["action"][:, 9:], rtol=1e-5)
