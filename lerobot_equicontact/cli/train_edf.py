@@ -1,0 +1,83 @@
+"""``lerobot-equicontact train-edf``: train the small Diff-EDF reference model from simulator scenes.
+
+Renders ``--num-scenes`` segmented platform clouds from the env's two external depth cameras
+(half flat, half tilted, randomized in position and yaw, as the paper's 10 + 10), trains the
+model (denoising score matching on SE(3) + energy NCE), saves a Hub-compatible checkpoint with
+``save_pretrained`` in ``--output-dir`` and prints its RMSE on the training scenes in the paper's
+table format. Load it with ``DiffEDFReference.from_pretrained(DIR)``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "train-edf",
+        help="train the Diff-EDF reference-frame model from simulated depth clouds",
+        description=__doc__.split("\n\n", 1)[1],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--output-dir", required=True, help="checkpoint folder (config.json, model.safetensors, training_log.json)")
+    p.add_argument("--num-scenes", type=int, default=20, help="training scenes, half flat and half tilted (default 20)")
+    p.add_argument("--steps", type=int, default=600, help="optimisation steps (default 600)")
+    p.add_argument("--lr", type=float, default=3e-3, help="peak learning rate (one-cycle schedule)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--source", choices=("sim", "synthetic"), default="sim",
+                   help="'sim': MuJoCo env depth cameras (default); 'synthetic': analytic template clouds, no MuJoCo")
+    p.add_argument("--init", default=None, help="start from this checkpoint folder or Hub repo id instead of a fresh model")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
+    p.add_argument("--no-eval", action="store_true", help="skip the RMSE evaluation on the training scenes")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import json
+    import time
+    from pathlib import Path
+
+    import numpy as np
+    import torch
+
+    from lerobot_equicontact.reference.diffedf import DiffEDFConfig, DiffEDFModel, DiffEDFReference
+    from lerobot_equicontact.reference.diffedf.training import train_diffedf
+    from lerobot_equicontact.reference.evaluation import COLUMNS, evaluate_provider, format_rmse_row
+    from lerobot_equicontact.reference.scenes import simulated_scenes, synthetic_scenes
+
+    if args.num_scenes < 1 or args.steps < 1:
+        raise SystemExit("train-edf: --num-scenes and --steps must be >= 1.")
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    out = Path(args.output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+
+    t0 = time.perf_counter()
+    if args.source == "sim":
+        scenes = simulated_scenes(args.num_scenes, seed=args.seed, progress=True)
+    else:
+        scenes = synthetic_scenes(args.num_scenes, seed=args.seed)
+    t_data = time.perf_counter() - t0
+
+    model = DiffEDFModel.from_pretrained(args.init) if args.init else DiffEDFModel(DiffEDFConfig(seed=args.seed))
+    t0 = time.perf_counter()
+    history = train_diffedf(model, scenes, steps=args.steps, lr=args.lr, seed=args.seed, progress=True)
+    t_train = time.perf_counter() - t0
+    model.config.extra = {"source": args.source, "num_scenes": args.num_scenes, "steps": args.steps,
+                          "lr": args.lr, "seed": args.seed, "train_seconds": round(t_train, 1)}
+    model.save_pretrained(out)
+
+    log = {"data_seconds": t_data, "train_seconds": t_train, "history": history,
+           "scene_poses": [np.asarray(s.pose).tolist() for s in scenes]}
+    print(f"rendered {len(scenes)} scenes in {t_data:.1f} s; trained {args.steps} steps in {t_train:.1f} s "
+          f"({t_train / args.steps:.2f} s/step); saved to {out}")
+    if not args.no_eval:
+        res = evaluate_provider(DiffEDFReference(model), scenes)
+        log["train_rmse"] = dict(zip(COLUMNS, res["rmse"].tolist()))
+        print("RMSE on the training scenes (mm, deg):")
+        print("| model | " + " | ".join(COLUMNS) + " |")
+        print("|---" * 7 + "|")
+        print(format_rmse_row("Diff-EDF (place)", res["rmse"]))
+        print(f"inference {np.mean(res['seconds']):.2f} s/estimate")
+    (out / "training_log.json").write_text(json.dumps(log, indent=1))
+    return 0

@@ -1,0 +1,56 @@
+"""Accuracy of a reference provider on scenes with known frames, in the paper's table format.
+
+The paper (appendix "Errors of Diff-EDF") reports per-axis RMSE: translation ``e_T,x/y/z`` in mm
+and rotation ``e_R,x/y/z`` in degrees, "naively calculated from the Euler angles of the error
+rotation matrix". Here: ``e_T = p_est - p_true`` in the **world** frame, and the error rotation
+``R_true^T R_est`` (in the true hole frame) decomposed as extrinsic x-y-z Euler angles (scipy
+``"xyz"``, the inverse of :func:`lerobot_equicontact.geometry.euler_xyz_to_matrix`).
+
+The nominal pose handed to the provider (to resolve the square hole's 4-fold yaw symmetry) is the
+true pose turned by ``nominal_yaw_deg`` about its hole axis: a deliberately imperfect yaw prior.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from lerobot_equicontact import geometry as geo
+
+from .base import ReferenceProvider, SceneObservation
+
+COLUMNS = ("e_T,x", "e_T,y", "e_T,z", "e_R,x", "e_R,y", "e_R,z")
+
+
+def pose_errors(est: np.ndarray, true: np.ndarray) -> np.ndarray:
+    """``(6,)``: world translation error (mm) and Euler-xyz angles (deg) of ``R_true^T R_est``."""
+    e_t = (est[:3, 3] - true[:3, 3]) * 1000.0
+    e_r = Rotation.from_matrix(true[:3, :3].T @ est[:3, :3]).as_euler("xyz", degrees=True)
+    return np.r_[e_t, e_r]
+
+
+def evaluate_provider(provider: ReferenceProvider, scenes, nominal_yaw_deg: float = 20.0, seed: int = 0) -> dict:
+    """Run ``provider`` on ``scenes`` (objects with ``points``, ``colors``, ``pose``).
+
+    Returns ``{"errors": (S, 6), "rmse": (6,), "geodesic_deg": (S,), "seconds": (S,)}``.
+    """
+    yaw = geo.make_pose(geo.rot_z(np.deg2rad(nominal_yaw_deg)), np.zeros(3))
+    errs, geod, secs = [], [], []
+    for i, s in enumerate(scenes):
+        provider.reset(seed + i)
+        obs = SceneObservation(points=s.points, colors=s.colors, nominal_pose=np.asarray(s.pose) @ yaw)
+        t0 = time.perf_counter()
+        est = provider.estimate(obs).pose
+        secs.append(time.perf_counter() - t0)
+        errs.append(pose_errors(est, np.asarray(s.pose)))
+        c = (np.trace(np.asarray(s.pose)[:3, :3].T @ est[:3, :3]) - 1) / 2
+        geod.append(np.rad2deg(np.arccos(np.clip(c, -1, 1))))
+    errs = np.array(errs)
+    return {"errors": errs, "rmse": np.sqrt((errs**2).mean(0)), "geodesic_deg": np.array(geod), "seconds": np.array(secs)}
+
+
+def format_rmse_row(name: str, rmse: np.ndarray) -> str:
+    """A markdown table row ``| name | e_T,x | ... | e_R,z |`` with 2-3 significant decimals."""
+    return "| " + name + " | " + " | ".join(f"{v:.2f}" for v in rmse) + " |"

@@ -1,0 +1,87 @@
+"""Scenes with known reference frames for training and benchmarking the point-cloud providers.
+
+:func:`simulated_scenes` renders the MuJoCo peg-in-hole env's two external depth cameras
+(:meth:`PegInHoleEnv.point_cloud`, segmented platform) for randomized platform poses, like the
+paper's Diff-EDF data: "10 samples of the flat platform and 10 samples of the tilted platform, both
+translationally and rotationally randomized". :func:`synthetic_scenes` does the same from the
+analytic template (:mod:`.template`) without MuJoCo.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lerobot_equicontact import geometry as geo
+
+from .diffedf.training import TrainingScene
+from .template import synthetic_scene
+
+FLAT_CENTER = (0.5, 0.0, 0.04)  # the env's flat_in_dist preset position
+TILTED_CENTER = (0.5, 0.05, 0.12)  # the env's tilted_30 preset position
+
+
+def random_scene_pose(rng: np.random.Generator, kind: str, translation: float = 0.08,
+                      tilt_deg: tuple[float, float] = (15.0, 35.0)) -> np.ndarray:
+    """A randomized platform (hole-frame) pose in the simulator's workspace.
+
+    ``"flat"``: the flat board (``R = Rz(yaw) Rx(pi)``, yaw uniform) moved by up to ``translation``
+    in x/y around :data:`FLAT_CENTER`; ``"tilted"``: additionally tilted by an angle in
+    ``tilt_deg`` about a random horizontal axis, around :data:`TILTED_CENTER`.
+    """
+    yaw = rng.uniform(-np.pi, np.pi)
+    R = geo.rot_z(yaw) @ geo.rot_x(np.pi)
+    if kind == "flat":
+        center = FLAT_CENTER
+    elif kind == "tilted":
+        a = rng.uniform(0, 2 * np.pi)
+        R = geo.so3_exp(np.array([np.cos(a), np.sin(a), 0.0]) * np.deg2rad(rng.uniform(*tilt_deg))) @ R
+        center = TILTED_CENTER
+    else:
+        raise ValueError(f"kind: expected 'flat' or 'tilted', got {kind!r}.")
+    p = np.asarray(center) + np.r_[rng.uniform(-translation, translation, 2), 0.0]
+    return geo.make_pose(R, p)
+
+
+def scene_kinds(num_scenes: int) -> list[str]:
+    """Half flat, half tilted (flat first), as the paper's 10 + 10."""
+    n_flat = (num_scenes + 1) // 2
+    return ["flat"] * n_flat + ["tilted"] * (num_scenes - n_flat)
+
+
+def simulated_scenes(num_scenes: int = 20, seed: int = 0, poses: list[np.ndarray] | None = None,
+                     progress: bool = False, image_size: int = 128) -> list[TrainingScene]:
+    """Render segmented platform clouds from the env's external cameras for random (or given) poses."""
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from lerobot_equicontact.envs import PegInHoleEnv
+
+    rng = np.random.default_rng(seed)
+    if poses is None:
+        poses = [random_scene_pose(rng, k) for k in scene_kinds(num_scenes)]
+    env = PegInHoleEnv(variant="floating", cameras=())
+    scenes = []
+    try:
+        it = poses
+        if progress:
+            from tqdm import tqdm
+
+            it = tqdm(poses, desc="render scenes", unit="scene")
+        for i, pose in enumerate(it):
+            _, info = env.reset(seed=seed + i, options={"platform_pose": pose})
+            pts, col = env.point_cloud(segment=True, size=image_size)
+            scenes.append(TrainingScene(points=pts, colors=col, pose=np.asarray(info["platform_pose"])))
+    finally:
+        env.close()
+    return scenes
+
+
+def synthetic_scenes(num_scenes: int = 20, seed: int = 0, occlusion: float = 0.1) -> list[TrainingScene]:
+    """Template-rendered scenes (no MuJoCo) for the same randomized flat/tilted poses."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i, kind in enumerate(scene_kinds(num_scenes)):
+        pose = random_scene_pose(rng, kind)
+        pts, col = synthetic_scene(pose, n_points=2500, seed=seed + i, occlusion=occlusion * (i % 2))
+        out.append(TrainingScene(points=pts, colors=col, pose=pose))
+    return out

@@ -1,0 +1,50 @@
+"""``lerobot-equicontact train-edf`` end to end (tiny run) and loading its checkpoint as a provider."""
+
+import json
+import os
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np
+import pytest
+
+from lerobot_equicontact.reference import SceneObservation
+
+
+@pytest.mark.parametrize("source", ["synthetic", "sim"])
+def test_train_edf_cli_writes_a_loadable_checkpoint(tmp_path, source):
+    if source == "sim":
+        pytest.importorskip("mujoco")
+    from lerobot_equicontact.cli.main import main
+
+    out = tmp_path / "edf"
+    rc = main(["train-edf", "--output-dir", str(out), "--num-scenes", "2", "--steps", "3", "--source", source])
+    assert rc == 0
+    log = json.loads((out / "training_log.json").read_text())
+    assert len(log["history"]) == 3 and len(log["scene_poses"]) == 2
+    assert set(log["train_rmse"]) == {"e_T,x", "e_T,y", "e_T,z", "e_R,x", "e_R,y", "e_R,z"}
+
+    from lerobot_equicontact.reference.diffedf import DiffEDFReference
+
+    provider = DiffEDFReference.from_pretrained(str(out), num_samples=6, num_steps=3)
+    assert provider.config.extra["steps"] == 3 and provider.config.extra["source"] == source
+    pose = np.asarray(log["scene_poses"][0])
+    from lerobot_equicontact.reference.template import synthetic_scene
+
+    pts, col = synthetic_scene(pose, n_points=800)
+    est = provider.estimate(SceneObservation(points=pts, colors=col, nominal_pose=pose))
+    assert est.pose.shape == (4, 4) and est.candidates.shape == (6, 4, 4)
+
+
+def test_train_edf_cli_help_and_bad_arguments(tmp_path, capsys):
+    from lerobot_equicontact.cli.main import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["train-edf", "--help"])
+    assert exc.value.code == 0
+    help_text = capsys.readouterr().out
+    assert "--num-scenes" in help_text and "--output-dir" in help_text and "--source" in help_text
+
+    with pytest.raises(SystemExit, match="must be >= 1"):
+        main(["train-edf", "--output-dir", str(tmp_path), "--steps", "0"])
