@@ -171,3 +171,23 @@ def test_bad_sources_fail_clearly_without_partial_output(tmp_path, kwargs, match
 def test_per_step_is_the_only_offline_convention(converted, tmp_path):
     with pytest.raises(frames.ActionConventionError, match="Offline dataset conversion"):
         convert_dataset("local/world", "local/x", root=converted["world"], output_root=tmp_path / "x", convention="chunk_relative")
+
+
+def test_wrong_feature_shape_is_named(tmp_path):
+    """A [p, quat] (7) state instead of [p, rot6d] (9): refused before anything is written."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    feats = world_features(cameras=())
+    feats[schema.STATE] = {"dtype": "float32", "shape": (7,), "names": None}
+    ds = LeRobotDataset.create("local/quat", fps=schema.FPS, features=feats, root=tmp_path / "src", use_videos=False)
+    data = synthetic_episode(4, np.random.default_rng(0))
+    for t in range(4):
+        ds.add_frame({"task": "insert", schema.STATE: geo.pose_to_pos_quat(geo.pos_rot6d_to_pose(data["state"][t])).astype(np.float32),
+                      schema.WRENCH: data["wrench"][t].astype(np.float32),
+                      schema.REFERENCE_POSE: data["reference_pose"][t].astype(np.float32),
+                      schema.ACTION: data["action"][t].astype(np.float32)})
+    ds.save_episode()
+    ds.finalize()
+    with pytest.raises(DatasetConversionError, match=r"observation.state: expected shape \(9,\) in the world-frame schema, the source has \(7,\)"):
+        convert_dataset("local/quat", "local/quat_ee", root=tmp_path / "src", output_root=tmp_path / "out", progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["src"]
