@@ -120,9 +120,15 @@ def test_lerobot_record_cli_on_sim_robot_gives_schema_dataset(tmp_path):
     frame = ds[0]
     assert frame["observation.images.wrist_left"].shape == (3, 32, 32) and frame["task"] == "insert the peg"
 
-    from lerobot_equicontact.robots.record_layout import finish_recording
+    import argparse
 
-    out = finish_recording(root, tmp_path / "schema", prompt_set="pih_place")
+    from lerobot_equicontact.cli import finish_recording
+
+    parser = argparse.ArgumentParser()
+    finish_recording.register(parser.add_subparsers())
+    out = tmp_path / "schema"
+    args = parser.parse_args(["finish-recording", f"--root={root}", f"--output-root={out}", "--prompts=pih_place"])
+    assert args.func(args) == 0
     split = LeRobotDataset("local/teleop_test", root=out)
     for key, dim in {"observation.state": 9, "observation.wrench": 6, "observation.reference_pose": 9, "action": 15}.items():
         assert split.features[key]["shape"] == (dim,)

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from lerobot.robots.config import RobotConfig
 
 from ..datasets.schema import WRIST_CAMERAS
+from ..teleop.feedback import DEFAULT_CHANNEL
 
 
 @RobotConfig.register_subclass("equicontact_sim")
@@ -28,7 +29,7 @@ class EquiContactSimConfig(RobotConfig):
     # the scene is reset for the next one. None: only the teleop's reset key resets the scene.
     reset_on_pause_s: float | None = 1.0
     # In-process channel on which the measured pose is published for our teleoperators.
-    feedback_channel: str = "equicontact_sim"
+    feedback_channel: str = DEFAULT_CHANNEL
 
     def __post_init__(self):
         super().__post_init__()

@@ -104,7 +104,7 @@ class EEPoseTeleopConfig(TeleoperatorConfig):
     dt: float = 1.0 / FPS
     # --- anchoring to the measured pose ---
     # In-process channel the robot publishes its measured pose on (None: only send_feedback/initial_pose).
-    feedback_channel: str | None = "equicontact_sim"
+    feedback_channel: str | None = feedback_channel.DEFAULT_CHANNEL
     # Fallback start pose [p (3), rot6d (6)] in the world when no measured pose is available.
     initial_pose: list[float] | None = None
     # Maximum distance (m) the desired position may lead the measured one (None: unbounded).

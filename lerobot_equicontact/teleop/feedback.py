@@ -6,7 +6,8 @@ start integrating from the robot's measured pose and re-anchor when a simulated 
 Robot and teleoperator run in the same process, so the robot publishes its latest measured pose on
 a named channel and the teleoperator reads it on each ``get_action``:
 
-* :class:`~lerobot_equicontact.robots.EquiContactSim` publishes on ``"equicontact_sim"``;
+* :class:`~lerobot_equicontact.robots.equicontact_sim.EquiContactSim` publishes on
+  :data:`DEFAULT_CHANNEL` (``"equicontact_ee_pose"``);
 * any other robot (or a custom loop) can do the same with :func:`publish`, or call the
   teleoperator's ``send_feedback({"x": ..., ..., "r32": ...})`` (LeRobot's API).
 
@@ -31,6 +32,9 @@ class PoseFeedback:
     # Optional box (low (3), high (3)) the robot accepts desired positions in; teleops clamp to it.
     workspace: tuple[np.ndarray, np.ndarray] | None = None
 
+
+#: The channel our robots publish on and our teleoperators read by default.
+DEFAULT_CHANNEL = "equicontact_ee_pose"
 
 _lock = threading.Lock()
 _channels: dict[str, PoseFeedback] = {}
