@@ -191,3 +191,16 @@ def test_wrong_feature_shape_is_named(tmp_path):
     with pytest.raises(DatasetConversionError, match=r"observation.state: expected shape \(9,\) in the world-frame schema, the source has \(7,\)"):
         convert_dataset("local/quat", "local/quat_ee", root=tmp_path / "src", output_root=tmp_path / "out", progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["src"]
+
+
+def test_push_to_hub_uploads_the_converted_dataset(converted, tmp_path, monkeypatch):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_equicontact.cli.main import main
+
+    calls = []
+    monkeypatch.setattr(LeRobotDataset, "push_to_hub", lambda self, **kw: calls.append((self.repo_id, Path(self.root), kw)))
+    out = tmp_path / "pushed"
+    assert main(["convert", "--repo-id", "local/world", "--root", str(converted["world"]), "--output-repo-id", "you/world_ee",
+                 "--output-root", str(out), "--push-to-hub", "--private"]) == 0
+    assert calls == [("you/world_ee", out, {"private": True})]
