@@ -48,6 +48,8 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
     clearance: float = 0.001
     distractors: bool = False
     render_mode: str = "rgb_array"
+    wrench_noise_std: float = 0.0
+    clip_gains: bool = False  # clip out-of-range gains instead of raising (for learned policies)
     policy_frame: str = "world"  # "world" | "ee"
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
@@ -94,6 +96,8 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
             "clearance": self.clearance,
             "distractors": self.distractors,
             "render_mode": self.render_mode,
+            "wrench_noise_std": self.wrench_noise_std,
+            "clip_gains": self.clip_gains,
             "max_episode_steps": self.episode_length,  # consumed by gym.make (TimeLimit); the env reads spec
         }
 

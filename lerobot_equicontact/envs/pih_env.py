@@ -93,6 +93,8 @@ class PegInHoleEnv(gym.Env):
         render_mode: str | None = "rgb_array",
         render_size: int = 256,
         wrench_noise_std: float = 0.0,
+        wrench_bias: Any = None,
+        clip_gains: bool = False,
         safety_force_limit: float = 30.0,
         gac_params: GACParams | None = None,
         reference_noise: tuple[float, float] = (0.02, 8.0),
@@ -127,6 +129,12 @@ class PegInHoleEnv(gym.Env):
         self.max_episode_steps = int(max_episode_steps)
         self._max_episode_steps = self.max_episode_steps  # read by lerobot-eval through env.call
         self.wrench_noise_std = float(wrench_noise_std)
+        self.wrench_bias = np.zeros(6) if wrench_bias is None else np.asarray(wrench_bias, dtype=np.float64)
+        if self.wrench_bias.shape != (6,) or not np.all(np.isfinite(self.wrench_bias)):
+            raise ValueError(f"wrench_bias: expected 6 finite numbers [f (N); m (N m)], got {wrench_bias!r}.")
+        if not (np.isfinite(self.wrench_noise_std) and self.wrench_noise_std >= 0):
+            raise ValueError(f"wrench_noise_std: expected a finite value >= 0, got {wrench_noise_std!r}.")
+        self.clip_gains = bool(clip_gains)
         self.safety_force_limit = float(safety_force_limit)
         self.task_description = PIH_PLACE_PROMPTS[0]
         self.task = "peg_in_hole"
@@ -147,6 +155,14 @@ class PegInHoleEnv(gym.Env):
         self._platform_mocap = int(self.model.body("platform").mocapid[0])
         self._distractor_mocap = [int(self.model.body(f"distractor{i}").mocapid[0])
                                   for i in range(self.spec_scene.n_distractors)] if distractors else []
+        self._distractor_half_height = []
+        for mid in range(len(self._distractor_mocap)):
+            gid = int(self.model.body_geomadr[self.model.body(f"distractor{mid}").id])
+            t, size = int(self.model.geom_type[gid]), self.model.geom_size[gid]
+            G = mujoco.mjtGeom
+            half = {int(G.mjGEOM_BOX): size[2], int(G.mjGEOM_SPHERE): size[0], int(G.mjGEOM_CYLINDER): size[1],
+                    int(G.mjGEOM_CAPSULE): size[0] + size[1]}[t]
+            self._distractor_half_height.append(float(half))
         self._tcp_in_flange = geo.make_pose(np.eye(3), np.array([0.0, 0.0, sc.TOOL_TCP_OFFSET]))
 
         # gains: bounds from the discrete stability of the admittance law
@@ -219,7 +235,7 @@ class PegInHoleEnv(gym.Env):
 
     def parse_action(self, action) -> tuple[np.ndarray, np.ndarray]:
         """Validate an action and return ``(g_d (4x4), gains (6,))``; raises ``ValueError``."""
-        a = np.asarray(action, dtype=np.float64)
+        a = np.array(action, dtype=np.float64)  # a copy: never modify the caller's array
         n = 15 if self.action_type == "pose_gains" else 9
         if a.shape != (n,):
             layout = "[p(3), rot6d(6), gains(6)]" if n == 15 else "[p(3), rot6d(6)]"
@@ -236,6 +252,8 @@ class PegInHoleEnv(gym.Env):
                              f"defined (got {a[3:9].round(4).tolist()}); send the first two columns of R.")
         with geo.checks_disabled():
             g_d = geo.make_pose(geo.rot6d_to_matrix(a[3:9]), p)
+        if n == 15 and self.clip_gains and np.all(np.isfinite(a[9:])):
+            a[9:] = np.clip(a[9:], self.gain_low, self.gain_high)  # opt-in: tolerate a policy's overshoot
         gains = self._check_gains(a[9:]) if n == 15 else self.fixed_gains
         return g_d, gains
 
@@ -318,8 +336,9 @@ class PegInHoleEnv(gym.Env):
         for k, mid in enumerate(self._distractor_mocap):
             ang = self.np_random.uniform(0, 2 * np.pi)
             rad = self.np_random.uniform(0.13, 0.25)
-            local = geo.make_pose(geo.rot_z(self.np_random.uniform(0, 2 * np.pi)),
-                                  np.array([rad * np.cos(ang), rad * np.sin(ang), -0.03]))
+            # standing on the plane of the board's underside (the table for flat presets), upright
+            local = geo.make_pose(geo.rot_x(np.pi) @ geo.rot_z(self.np_random.uniform(0, 2 * np.pi)),
+                                  np.array([rad * np.cos(ang), rad * np.sin(ang), sc.BOARD_THICKNESS - self._distractor_half_height[k]]))
             gw = platform @ local
             qd = geo.matrix_to_quat(gw[:3, :3])
             d.mocap_pos[mid] = gw[:3, 3]
@@ -432,7 +451,7 @@ class PegInHoleEnv(gym.Env):
         with geo.checks_disabled():
             agent_pos = geo.pose_to_pos_rot6d(self.ee_pose())
             ref = geo.pose_to_pos_rot6d(self.reference_pose)
-        wrench = self.external_wrench()
+        wrench = self.external_wrench() + self.wrench_bias  # observation only; the GAC loop uses the true signal
         if self.wrench_noise_std > 0:
             wrench = wrench + self.np_random.normal(0.0, self.wrench_noise_std, 6)
         obs = {"agent_pos": agent_pos.astype(np.float32), "wrench": wrench.astype(np.float32),

@@ -294,7 +294,7 @@ def build_mjcf(spec: SceneSpec) -> str:
     <quality shadowsize="0" offsamples="0"/>
     <map znear="0.01" zfar="20"/>
     <global offwidth="{size}" offheight="{size}"/>
-    <headlight ambient="0.45 0.45 0.45" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
+    <headlight ambient="0.3 0.3 0.3" diffuse="0.4 0.4 0.4" specular="0.05 0.05 0.05"/>
   </visual>
   <default>
     <default class="visual"><geom contype="0" conaffinity="0" group="1"/></default>
@@ -312,7 +312,7 @@ def build_mjcf(spec: SceneSpec) -> str:
     <default class="tape"><geom contype="0" conaffinity="0" group="1" rgba="0.1 0.3 0.85 1"/></default>
   </default>
   <worldbody>
-    <light name="top" pos="0.4 0 1.5" dir="0 0 -1" diffuse="0.5 0.5 0.5"/>
+    <light name="top" pos="0.4 0 1.5" dir="0 0 -1" diffuse="0.3 0.3 0.3" specular="0.05 0.05 0.05"/>
     <geom name="table" class="visual" type="box" pos="0.45 0 -0.01" size="0.6 0.6 0.01" rgba="0.55 0.45 0.35 1"/>
     <camera name="{RENDER_CAMERA}" pos="1.25 -0.55 0.75" mode="targetbody" target="platform" fovy="45"/>
     <camera name="external_left" pos="0.75 0.45 0.55" mode="targetbody" target="platform" fovy="45"/>
