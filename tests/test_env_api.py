@@ -218,3 +218,41 @@ def test_gym_make_and_envconfig():
         assert "env_processors" in str(e)
     with pytest.raises(ValueError, match="policy_frame"):
         EquiContactPegInHoleEnvConfig(policy_frame="base")
+
+
+def test_random_preset_is_reachable_on_the_arm():
+    e = PegInHoleEnv(variant="arm", cameras=())
+    poses = []
+    for seed in range(2):
+        _, info = e.reset(seed=seed, options={"preset": "random"})
+        geo.check_pose(info["platform_pose"])
+        # the arm was placed at the requested start (IK succeeded within 0.2 mm)
+        np.testing.assert_allclose(e.ee_pose_in_hole()[:3, 3], info["start_pose"][:3, 3], atol=2e-4)
+        poses.append(info["platform_pose"])
+    assert not np.allclose(poses[0], poses[1])
+
+
+def test_clip_gains_and_wrench_bias_options():
+    bias = np.array([1.0, -2.0, 0.5, 0.01, 0.0, -0.02])
+    e = PegInHoleEnv(variant="floating", cameras=(), clip_gains=True, wrench_bias=bias)
+    obs, _ = e.reset(seed=0)
+    np.testing.assert_allclose(obs["wrench"], bias, atol=1e-3)  # at rest: the bias alone
+    a = np.concatenate([obs["agent_pos"], [5.0, 300, 300, 300, 300, 1e6]]).astype(np.float64)
+    a_before = a.copy()
+    _, gains = e.parse_action(a)
+    np.testing.assert_allclose(gains, [10.0, 300, 300, 300, 300, e.gain_high[5]])
+    np.testing.assert_array_equal(a, a_before)  # the caller's array is not modified
+    with pytest.raises(ValueError, match="NaN"):
+        e.parse_action(np.where(np.arange(15) == 10, np.nan, a))
+    with pytest.raises(ValueError, match="wrench_bias"):
+        PegInHoleEnv(variant="floating", cameras=(), wrench_bias=[1.0, 2.0])
+
+
+def test_distractors_are_placed_around_the_platform():
+    e = PegInHoleEnv(variant="floating", cameras=("wrist_left",), image_size=32, distractors=True)
+    _, info = e.reset(seed=0, options={"preset": "x90"})
+    P_inv = geo.se3_inverse(info["platform_pose"])
+    for mid in e._distractor_mocap:
+        local = P_inv @ geo.make_pose(np.eye(3), e.data.mocap_pos[mid].copy())
+        assert 0.12 < np.linalg.norm(local[:2, 3]) < 0.26  # beside the board, in its plane
+    e.close()
