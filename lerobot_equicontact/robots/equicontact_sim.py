@@ -2,8 +2,10 @@
 
 Each ``send_action`` advances the simulator by one control period (1/30 s of simulated time,
 20 physics steps under the geometric admittance controller), so one recorded frame is one
-simulated control step; LeRobot's record loop paces the frames at 30 Hz wall clock (the arm
-variant steps in ~20 ms on one CPU core, so the simulation runs in real time).
+simulated control step; LeRobot's record loop paces the frames at 30 Hz wall clock, so the
+simulation runs in real time as long as a step (physics + camera rendering) takes less than
+1/30 s. When it does not, lerobot-record warns and runs slower, and the recorded frames stay
+consistent (one frame is still exactly one simulated control step).
 
 Features (see :mod:`lerobot_equicontact.teleop.action_keys`):
 
