@@ -217,3 +217,19 @@ def test_no_device_error_names_the_fix(monkeypatch):
     with pytest.raises(SpaceMouseNotFoundError):
         teleop.connect()
     assert not teleop.is_connected
+
+
+def test_device_found_but_not_readable_points_to_udev_rule(monkeypatch):
+    import hid
+
+    info = {"vendor_id": COMPACT.vendor_id, "product_id": COMPACT.product_id, "path": b"/dev/hidraw7"}
+    monkeypatch.setattr(hid, "enumerate", lambda *a, **k: [info])
+
+    class Unreadable:
+        def open_path(self, path):
+            raise OSError("open failed")
+
+    monkeypatch.setattr(hid, "device", Unreadable)
+    with pytest.raises(SpaceMouseNotFoundError, match="permission") as err:
+        HidapiBackend()
+    assert "SpaceMouseCompact" in str(err.value) and "99-spacemouse.rules" in str(err.value)
