@@ -60,6 +60,13 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
         if self.action_type not in ("pose_gains", "pose"):
             raise ValueError(f"action_type: expected 'pose_gains' or 'pose', got {self.action_type!r}.")
         action_dim = schema.WORLD_ACTION_DIM if self.action_type == "pose_gains" else schema.WORLD_POSE_DIM
+        if self.policy_frame == "ee":
+            # LeRobot's make_policy takes the policy's output features from the env config: an
+            # end-effector-frame policy outputs [p, rotvec, log10 gains] (12); the env
+            # post-processor turns that into the env's world action.
+            if self.action_type != "pose_gains":
+                raise ValueError("policy_frame='ee' needs action_type='pose_gains' (the policy outputs gains).")
+            action_dim = schema.EE_ACTION_DIM
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(action_dim,)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(schema.WORLD_POSE_DIM,)),
@@ -106,9 +113,8 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
             return super().get_env_processors()
         try:
             from ..processors.env_processors import make_equicontact_env_processors
-        except ImportError as e:
+        except ImportError as e:  # pragma: no cover - only without the processors module
             raise NotImplementedError(
-                "policy_frame='ee' needs lerobot_equicontact.processors.env_processors."
-                "make_equicontact_env_processors, which is not available yet; use --env.policy_frame=world."
+                "policy_frame='ee' needs lerobot_equicontact.processors.env_processors; reinstall the package."
             ) from e
         return make_equicontact_env_processors(self)
