@@ -233,3 +233,24 @@ def test_device_found_but_not_readable_points_to_udev_rule(monkeypatch):
     with pytest.raises(SpaceMouseNotFoundError, match="permission") as err:
         HidapiBackend()
     assert "SpaceMouseCompact" in str(err.value) and "99-spacemouse.rules" in str(err.value)
+
+
+def test_displace_pose_batched_numpy_torch_and_frames(rng):
+    import torch
+
+    g = geo.se3_exp(rng.normal(size=(4, 6)))
+    delta = rng.normal(scale=0.1, size=(4, 6))
+    for frame in ("world", "body"):
+        out = geo.displace_pose(g, delta, frame)
+        out_t = geo.displace_pose(torch.as_tensor(g), torch.as_tensor(delta), frame)
+        np.testing.assert_allclose(out_t.numpy(), out, atol=1e-12)
+        for i in range(4):  # batched == one by one
+            np.testing.assert_allclose(geo.displace_pose(g[i], delta[i], frame), out[i], atol=1e-12)
+    R, p = g[..., :3, :3], g[..., :3, 3]
+    world, body = geo.displace_pose(g, delta, "world"), geo.displace_pose(g, delta, "body")
+    np.testing.assert_allclose(world[..., :3, 3], p + delta[:, :3], atol=1e-12)
+    np.testing.assert_allclose(world[..., :3, :3], geo.so3_exp(delta[:, 3:]) @ R, atol=1e-12)
+    np.testing.assert_allclose(body[..., :3, 3], p + np.einsum("nij,nj->ni", R, delta[:, :3]), atol=1e-12)
+    np.testing.assert_allclose(body[..., :3, :3], R @ geo.so3_exp(delta[:, 3:]), atol=1e-12)
+    with pytest.raises(ValueError, match="frame"):
+        geo.displace_pose(g, delta, "tool")
