@@ -9,7 +9,8 @@ registration baseline, on:
 * ``presets``: the env's fixed scenarios incl. the extreme ones (flat_ood, tilted_30, y45, x90, x135),
   which Diff-EDF never saw in training (x90/x135 are far outside its 10 + 10 training poses),
 
-plus the CPU training time and the inference time per estimate (and its ratio to the baseline,
+Diff-EDF is reported with the paper's post-processing (drop 2 lowest/highest energies, average
+16) and with this package's default (average the 6 lowest energies). Plus the CPU training time and the inference time per estimate (and its ratio to the baseline,
 measured in the same run). Clouds come from the MuJoCo env's two external depth cameras.
 
     MUJOCO_GL=egl HF_HUB_OFFLINE=1 .venv/bin/python benchmarks/reference_accuracy.py \
@@ -65,7 +66,10 @@ def main() -> None:
         "tilted": simulated_scenes(poses=[random_scene_pose(rng, "tilted") for _ in range(args.held_out)], seed=args.seed + 1),
         "presets": simulated_scenes(poses=[p.platform_pose for p in PRESETS.values()], seed=args.seed + 2),
     }
-    providers = {"Registration (PCA+ICP)": RegistrationReference(), "Diff-EDF": edf}
+    paper = DiffEDFReference(edf.model, postprocess={"trim": 2, "keep_best": None})
+    edf = DiffEDFReference(edf.model, postprocess={"trim": 0, "keep_best": 6})
+    providers = {"Registration (PCA+ICP)": RegistrationReference(), "Diff-EDF (paper post-proc.)": paper,
+                 "Diff-EDF (6 lowest energies)": edf}
     print(f"held-out scenes: flat {args.held_out}, tilted {args.held_out}, presets {list(PRESETS)}")
     print("\n| provider | scenes | " + " | ".join(COLUMNS) + " | max geodesic (deg) | s/estimate |")
     print("|---" * 10 + "|")
@@ -79,9 +83,10 @@ def main() -> None:
                   + f" {res['geodesic_deg'].max():.1f} | {np.mean(res['seconds']):.3f} |")
         times[pname] = float(np.mean(all_s))
     base = times["Registration (PCA+ICP)"]
+    t_edf = times["Diff-EDF (6 lowest energies)"]
     print(f"\nDiff-EDF training: {train_seconds if train_seconds is None else round(train_seconds, 1)} s CPU "
-          f"({args.threads} thread(s)); inference {times['Diff-EDF']:.3f} s/estimate = "
-          f"{times['Diff-EDF'] / base:.1f}x the registration baseline ({base:.3f} s)")
+          f"({args.threads} thread(s)); inference {t_edf:.3f} s/estimate = "
+          f"{t_edf / base:.1f}x the registration baseline ({base:.3f} s)")
     print("paper (Diff-EDF on its training data): translation 6-14 mm, rotation 4-16 deg RMSE")
 
 

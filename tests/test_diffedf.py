@@ -57,8 +57,9 @@ def test_descriptor_field_is_equivariant_untrained():
     P, C = torch.as_tensor(pts), torch.as_tensor(col)
     g = torch.as_tensor(_rand_g(2))
     q = P[::50] + 0.01 * torch.randn(len(P[::50]), 3, dtype=P.dtype)
-    f = model.field.query(model.encode(P, C), q)
-    f_g = model.field.query(model.encode(geo.transform_points(g, P), C), geo.transform_points(g, q))
+    with torch.no_grad():
+        f = model.field.query(model.encode(P, C), q)
+        f_g = model.field.query(model.encode(geo.transform_points(g, P), C), geo.transform_points(g, q))
     D = model.field.irreps_field.D_from_matrix(g[:3, :3])
     assert f.abs().max() > 1e-3  # the field is not trivially zero
     # e3nn builds Wigner matrices at float32 precision, hence the tolerance (a broken layer is off by O(|f|))
@@ -154,3 +155,10 @@ def test_config_validation_and_training_input_errors():
         DiffEDFConfig(query_points=((0.0, 0.0),))
     with pytest.raises(ValueError, match="no training scenes"):
         train_diffedf(_tiny_model(torch.float32), [], steps=1, progress=False)
+
+
+def test_provider_postprocess_overrides_are_checked():
+    with pytest.raises(ValueError, match="postprocess: unknown keys"):
+        DiffEDFReference(_tiny_model(torch.float32), postprocess={"trimm": 2})
+    provider = DiffEDFReference(_tiny_model(torch.float32), postprocess={"trim": 2, "keep_best": None})
+    assert provider.postprocess == {"trim": 2, "keep_best": None}

@@ -139,3 +139,18 @@ def test_registration_is_left_equivariant():
 def test_registration_bad_inputs_raise_clear_errors(points, match):
     with pytest.raises(ValueError, match=match):
         RegistrationReference().estimate(SceneObservation(points=points))
+
+
+def test_postprocess_keep_best_averages_only_the_lowest_energies():
+    rng = np.random.default_rng(6)
+    g = _random_pose(rng)
+    good = [g @ geo.se3_exp(rng.normal(scale=1e-3, size=6)) for _ in range(6)]
+    bad = [g @ geo.se3_exp(np.r_[rng.normal(scale=0.03, size=3), 0, 0, rng.uniform(0.3, 0.6)]) for _ in range(10)]
+    cands = np.stack(good + bad)
+    energies = np.r_[np.arange(6.0), 10 + np.arange(10.0)]
+    p_all, _ = _errors(postprocess_candidates(cands, energies, trim=0, nominal=g), g)
+    p_best, r_best = _errors(postprocess_candidates(cands, energies, trim=0, keep_best=6, nominal=g), g)
+    assert p_best < 3e-3 and r_best < 0.5
+    assert p_all > 2 * p_best
+    with pytest.raises(ValueError, match="keep_best"):
+        postprocess_candidates(cands, energies, keep_best=0)

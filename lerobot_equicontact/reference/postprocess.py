@@ -4,8 +4,9 @@ The paper (appendix "Diff-EDF Implementation Details") found the lowest-energy c
 reliable than averaging: the candidates' *tip* positions vary little, so
 
 * energies are sorted and the ``trim`` lowest and highest candidates dropped (the authors'
-  ``[:, 2:-2]``), and candidates whose z axis points up (``R[2, 2] >= 0``) are rejected when
-  ``require_down`` is set (the authors kept only ``R33 < 0``);
+  ``[:, 2:-2]``); optionally only the ``keep_best`` lowest of the rest are kept; candidates
+  whose z axis points up (``R[2, 2] >= 0``) are rejected when ``require_down`` is set (the
+  authors kept only ``R33 < 0``);
 * the tip of each candidate, ``p_k + R_k t`` with ``t`` the tip offset in the candidate frame, is
   averaged;
 * the orientation is the chordal mean of the rotations (``place``), or a fixed known orientation
@@ -56,6 +57,7 @@ def postprocess_candidates(
     trim: int = 2,
     require_down: bool = False,
     symmetry_order: int = 4,
+    keep_best: int | None = None,
 ) -> np.ndarray:
     """Candidates ``(K, 4, 4)`` (+ energies ``(K,)``) -> one pose ``(4, 4)``; see the module doc.
 
@@ -63,6 +65,8 @@ def postprocess_candidates(
     resolved with ``nominal``. ``mode="pick"``: rotation = ``fixed_rotation`` (the upright-peg
     assumption; default the nominal's rotation). Trimming is skipped when it would leave fewer
     than 3 candidates; with ``require_down`` and no candidate pointing down, all are kept.
+    ``keep_best`` (not in the paper; ``None`` = off) then keeps only that many lowest-energy
+    candidates, for models whose energy ranks candidates well.
     Candidates are first brought to the symmetric copy nearest the first kept one so that the
     4-fold ambiguity does not corrupt the rotation mean.
     """
@@ -80,6 +84,10 @@ def postprocess_candidates(
         C = C[np.argsort(E, kind="stable")]
         if trim > 0 and len(C) - 2 * trim >= 3:
             C = C[trim:-trim]
+        if keep_best is not None:
+            if keep_best < 1:
+                raise ValueError(f"keep_best: must be >= 1 or None, got {keep_best}.")
+            C = C[:keep_best]
     if require_down:
         down = C[:, 2, 2] < 0
         if down.any():

@@ -56,7 +56,11 @@ class DiffEDFConfig:
     num_steps: int = 30
     langevin_noise: float = 0.3  # fraction of the DDPM-like fresh noise added per step (0 = DDIM)
     init_tilt: float = 0.15  # rad, tilt noise of the initial poses around the principal frame
-    trim: int = 2
+    # post-processing: the paper drops the 2 lowest/highest energies and averages the other 16
+    # (trim=2, keep_best=None); our energy ranks samples well, so by default the 6 lowest-energy
+    # samples are averaged (measured on held-out sim scenes: yaw RMSE 31 -> 10 deg, docs/benchmarks.md)
+    trim: int = 0
+    keep_best: int | None = 6
     require_down: bool = False
     symmetry_order: int = 4
     tip_offset: tuple = (0.0, 0.0, 0.0)

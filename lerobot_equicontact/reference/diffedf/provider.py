@@ -11,8 +11,11 @@
    moves with the scene;
 4. denoise them with the score model (:mod:`.sampler`) and rank them by the energy;
 5. post-process as EquiContact did (:func:`~lerobot_equicontact.reference.postprocess.postprocess_candidates`):
-   drop the 2 lowest/highest energies, average the tip positions and the orientations, resolve the
-   4-fold yaw symmetry with the nominal pose.
+   (paper) drop the 2 lowest/highest energies, average the tip positions and the orientations, resolve the
+   4-fold yaw symmetry with the nominal pose. Unlike the paper's model, ours ranks samples well by
+   energy (measured: the lowest-energy samples are the accurate ones), so by default
+   (``trim=0, keep_best=6``) the 6 lowest-energy samples are averaged instead;
+   ``DiffEDFConfig(trim=2, keep_best=None)`` gives the paper's rule exactly.
 """
 
 from __future__ import annotations
@@ -37,7 +40,11 @@ class DiffEDFReference(ReferenceProvider):
     needs_point_cloud = True
 
     def __init__(self, model: DiffEDFModel | None = None, config: DiffEDFConfig | None = None,
-                 num_samples: int | None = None, num_steps: int | None = None):
+                 num_samples: int | None = None, num_steps: int | None = None,
+                 postprocess: dict | None = None):
+        """``postprocess`` overrides the config's post-processing keywords
+        (``trim``, ``keep_best``, ``require_down``, ``tip_offset``), e.g. ``{"trim": 2, "keep_best": None}``
+        for the paper's rule."""
         if model is None:
             model = DiffEDFModel(config or DiffEDFConfig())
         elif config is not None:
@@ -46,6 +53,11 @@ class DiffEDFReference(ReferenceProvider):
         self.num_samples = num_samples or model.config.num_samples
         self.num_steps = num_steps or model.config.num_steps
         self._seed = model.config.seed
+        allowed = {"trim", "keep_best", "require_down", "tip_offset"}
+        unknown = set(postprocess or {}) - allowed
+        if unknown:
+            raise ValueError(f"postprocess: unknown keys {sorted(unknown)}; allowed {sorted(allowed)}.")
+        self.postprocess = dict(postprocess or {})
 
     @property
     def config(self) -> DiffEDFConfig:
@@ -58,7 +70,7 @@ class DiffEDFReference(ReferenceProvider):
         Keyword arguments ``num_samples`` / ``num_steps`` go to the provider, the rest to
         :meth:`DiffEDFModel.from_pretrained` (``revision``, ``cache_dir``, ``force_download``...).
         """
-        provider_kw = {k: kwargs.pop(k) for k in ("num_samples", "num_steps") if k in kwargs}
+        provider_kw = {k: kwargs.pop(k) for k in ("num_samples", "num_steps", "postprocess") if k in kwargs}
         return cls(DiffEDFModel.from_pretrained(pretrained_model_name_or_path, **kwargs), **provider_kw)
 
     def save_pretrained(self, save_directory, **kwargs):
@@ -124,8 +136,8 @@ class DiffEDFReference(ReferenceProvider):
     def estimate(self, scene: SceneObservation) -> ReferenceEstimate:
         cands, energies = self.sample(scene)
         cfg = self.config
-        pose = postprocess_candidates(
-            cands, energies, mode="place", tip_offset=cfg.tip_offset, nominal=scene.nominal_pose,
-            trim=cfg.trim, require_down=cfg.require_down, symmetry_order=cfg.symmetry_order,
-        )
+        kw = dict(trim=cfg.trim, keep_best=cfg.keep_best, require_down=cfg.require_down, tip_offset=cfg.tip_offset)
+        kw.update(self.postprocess)
+        pose = postprocess_candidates(cands, energies, mode="place", nominal=scene.nominal_pose,
+                                      symmetry_order=cfg.symmetry_order, **kw)
         return ReferenceEstimate(pose=pose, candidates=cands, energies=energies)
