@@ -59,6 +59,7 @@ class OperationalSpaceController:
         nv = model.nv
         self._jac = np.zeros((6, nv))
         self._M = np.zeros((nv, nv))
+        self._eye = np.eye(nv)
         self.q0 = np.zeros(model.nq)
         g = self.gains
         self._kp = np.array([g.kp_pos] * 3 + [g.kp_rot] * 3)
@@ -89,13 +90,19 @@ class OperationalSpaceController:
         v = J @ data.qvel
         v_err = -v if twist_ff_world is None else twist_ff_world - v
         MinvJt = np.linalg.solve(M, J.T)
-        Lam = np.linalg.pinv(J @ MinvJt, rcond=1e-4)
+        Lam_inv = J @ MinvJt
+        try:
+            Lam = np.linalg.inv(Lam_inv)
+            if not np.isfinite(Lam).all() or np.abs(Lam).max() > 1e6:
+                raise np.linalg.LinAlgError
+        except np.linalg.LinAlgError:  # (near) singular arm: damp the task-space inertia
+            Lam = np.linalg.pinv(Lam_inv, rcond=1e-4)
         F = Lam @ (self._kp * e + self._kd * v_err)
         tau = J.T @ F + data.qfrc_bias
         if self.posture:
             dq = self.q0 - data.qpos
             a_null = self.gains.kp_null * dq - self._kd_null * data.qvel
-            NT = np.eye(m.nv) - J.T @ Lam @ MinvJt.T
+            NT = self._eye - J.T @ Lam @ MinvJt.T
             tau = tau + NT @ (M @ a_null)
         return tau
 
@@ -123,7 +130,8 @@ class WristForceTorque:
         tcp_in_site = np.eye(4)
         tcp_in_site[:3, 3] = model.site_pos[model.site(tcp_site).id] - model.site_pos[self.site_id]
         with geo.checks_disabled():
-            self._site_in_tcp = geo.se3_inverse(tcp_in_site)
+            # constant wrench transfer site -> tcp: F_tcp = Ad_{g_tcp_site}^T F_site (act_on_wrench)
+            self._site_to_tcp = geo.adjoint(tcp_in_site).T
 
     def raw(self, data) -> np.ndarray:
         return np.concatenate([data.sensordata[self._fa : self._fa + 3], data.sensordata[self._ta : self._ta + 3]])
@@ -134,5 +142,4 @@ class WristForceTorque:
         r = R.T @ (data.subtree_com[self.body_id] - data.site_xpos[self.site_id])
         raw = self.raw(data)
         F_site = np.concatenate([w_site - raw[:3], np.cross(r, w_site) - raw[3:]])
-        with geo.checks_disabled():
-            return geo.act_on_wrench(self._site_in_tcp, F_site)
+        return self._site_to_tcp @ F_site
