@@ -25,7 +25,7 @@ class EquiContactSimConfig(RobotConfig):
     seed: int = 0
     # Sim steps per scene before the env stops accepting actions (long: record's episode_time_s rules).
     max_episode_steps: int = 100_000
-    # A pause longer than this between two observations means lerobot-record saved an episode:
+    # A pause longer than this between an action and the next observation means lerobot-record saved an episode:
     # the scene is reset for the next one. None: only the teleop's reset key resets the scene.
     reset_on_pause_s: float | None = 1.0
     # In-process channel on which the measured pose is published for our teleoperators.

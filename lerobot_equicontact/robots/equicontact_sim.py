@@ -77,7 +77,7 @@ class EquiContactSim(Robot):
         self.scene_done = False
         self.last_info: dict = {}
         self._obs: dict | None = None
-        self._last_obs_t: float | None = None
+        self._last_action_end_t: float | None = None
         self._steps_in_scene = 0
 
     # ------------------------------------------------------------------ features
@@ -146,13 +146,14 @@ class EquiContactSim(Robot):
     def get_observation(self) -> dict[str, Any]:
         if self.env is None:
             raise DeviceNotConnectedError(f"{self} is not connected.")
+        # The gap from the end of the last send_action to this call excludes the simulation step
+        # itself, so a slow (CPU-starved) step is never mistaken for LeRobot saving an episode.
         now = time.perf_counter()
         pause = self.config.reset_on_pause_s
-        if (pause is not None and self._last_obs_t is not None and now - self._last_obs_t > pause
+        if (pause is not None and self._last_action_end_t is not None and now - self._last_action_end_t > pause
                 and self._steps_in_scene > 0):
-            logger.info("[equicontact_sim] %.1f s pause (episode saved): new scene", now - self._last_obs_t)
+            logger.info("[equicontact_sim] %.1f s pause (episode saved): new scene", now - self._last_action_end_t)
             self.reset_scene()
-        self._last_obs_t = now
         obs = self._obs
         out: dict[str, Any] = pack(POSE_KEYS, obs["agent_pos"])
         out.update(pack(WRENCH_KEYS, obs["wrench"]))
@@ -166,13 +167,16 @@ class EquiContactSim(Robot):
             raise DeviceNotConnectedError(f"{self} is not connected.")
         if float(action.get(RESET_KEY, 0.0)) > 0.5:
             self.reset_scene()
+            self._last_action_end_t = time.perf_counter()
             return action
         a = unpack(action, ACTION_KEYS, "equicontact_sim action")
         if self.scene_done:
+            self._last_action_end_t = time.perf_counter()
             return action  # the scene ended (success or safety stop): hold until the next scene
         self._obs, _, terminated, truncated, self.last_info = self.env.step(a)
         self._steps_in_scene += 1
         self._publish()
+        self._last_action_end_t = time.perf_counter()
         if terminated or truncated:
             self.scene_done = True
             reason = "inserted" if self.last_info.get("is_success") else self.last_info.get("failure_reason")

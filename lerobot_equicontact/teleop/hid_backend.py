@@ -8,8 +8,9 @@ none is pending (non-blocking). Two backends implement it:
 * :class:`ReplayBackend` plays back a recording made with :func:`record_reports` (JSON lines,
   one line per control tick: ``{"reports": ["<hex>", ...]}``, after a header line
   ``{"device": "<model name>"}``). ``read()`` returns the reports of the current tick, then
-  ``b""`` once, which ends the tick; after the last tick it returns ``b""`` forever (the device
-  is released: all axes stay at the last reported value, like a real device at rest).
+  ``b""`` once, which ends the tick; after the last tick it returns ``b""`` forever. As with a
+  real device, no report means no change: the axes keep their last reported values, so end a
+  recording with a rest report (all axes 0) to stop the motion.
 
 Record your own device (each line = one 1/30 s tick)::
 
