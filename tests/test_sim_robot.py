@@ -140,6 +140,11 @@ def test_lerobot_record_cli_on_sim_robot_gives_schema_dataset(tmp_path):
     from lerobot_equicontact.prompts import PIH_PLACE_PROMPTS
 
     assert g0["task"] in PIH_PLACE_PROMPTS
+
+    from lerobot_equicontact.robots.record_layout import world_layout_root
+
+    assert world_layout_root(out, tmp_path / "work") == out  # already in the schema: untouched
+    assert world_layout_root(root, tmp_path / "work") == tmp_path / "work" / "rec_world"
     try:
         from lerobot_equicontact.datasets.record import world_features
     except ImportError:

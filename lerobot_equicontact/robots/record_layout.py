@@ -145,3 +145,15 @@ def finish_recording(src_root: str | Path, dst_root: str | Path, prompt_set: str
     if prompt_set is not None:
         assign_paper_prompts(dst, prompt_set, seed)
     return dst
+
+
+def world_layout_root(root: str | Path, work_dir: str | Path) -> Path:
+    """``root`` if it already has the world-frame schema, else a split copy under ``work_dir``.
+
+    For readers of world-frame datasets (e.g. ``convert``) that should also accept raw
+    ``lerobot-record`` sessions on ``equicontact_sim``.
+    """
+    root = Path(root)
+    if not is_recorded_layout(root):
+        return root
+    return split_recorded_state(root, Path(work_dir) / f"{root.name}_world")
