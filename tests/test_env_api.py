@@ -232,9 +232,9 @@ def test_random_preset_is_reachable_on_the_arm():
     assert not np.allclose(poses[0], poses[1])
 
 
-def test_clip_gains_and_wrench_bias_options():
+def test_clip_actions_and_wrench_bias_options():
     bias = np.array([1.0, -2.0, 0.5, 0.01, 0.0, -0.02])
-    e = PegInHoleEnv(variant="floating", cameras=(), clip_gains=True, wrench_bias=bias)
+    e = PegInHoleEnv(variant="floating", cameras=(), clip_actions=True, wrench_bias=bias)
     obs, _ = e.reset(seed=0)
     np.testing.assert_allclose(obs["wrench"], bias, atol=1e-3)  # at rest: the bias alone
     a = np.concatenate([obs["agent_pos"], [5.0, 300, 300, 300, 300, 1e6]]).astype(np.float64)
@@ -242,6 +242,10 @@ def test_clip_gains_and_wrench_bias_options():
     _, gains = e.parse_action(a)
     np.testing.assert_allclose(gains, [10.0, 300, 300, 300, 300, e.gain_high[5]])
     np.testing.assert_array_equal(a, a_before)  # the caller's array is not modified
+    far = a.copy()
+    far[:3] = [-0.4, -1.5, 0.8]
+    g_d, _ = e.parse_action(far)
+    np.testing.assert_allclose(g_d[:3, 3], [-0.4, -1.0, 0.8])  # clipped into the workspace box
     with pytest.raises(ValueError, match="NaN"):
         e.parse_action(np.where(np.arange(15) == 10, np.nan, a))
     with pytest.raises(ValueError, match="wrench_bias"):
@@ -256,3 +260,46 @@ def test_distractors_are_placed_around_the_platform():
         local = P_inv @ geo.make_pose(np.eye(3), e.data.mocap_pos[mid].copy())
         assert 0.12 < np.linalg.norm(local[:2, 3]) < 0.26  # beside the board, in its plane
     e.close()
+
+
+@pytest.mark.slow
+def test_lerobot_eval_runs_on_the_env(tmp_path):
+    """`lerobot-eval --env.type=equicontact_pih` end to end with a tiny random ACT checkpoint
+    (clip_actions: a random policy's outputs are not valid poses/gains)."""
+    import json
+    import subprocess
+    import sys
+
+    import torch
+    from lerobot.configs import FeatureType
+    from lerobot.envs.utils import env_to_policy_features
+    from lerobot.policies.act.configuration_act import ACTConfig
+    from lerobot.policies.act.modeling_act import ACTPolicy
+    from lerobot.policies.factory import make_pre_post_processors
+
+    from lerobot_equicontact.envs.configs import EquiContactPegInHoleEnvConfig
+
+    torch.manual_seed(0)
+    feats = env_to_policy_features(EquiContactPegInHoleEnvConfig(variant="floating", image_size=32))
+    cfg = ACTConfig(
+        input_features={k: v for k, v in feats.items() if v.type is not FeatureType.ACTION},
+        output_features={"action": feats["action"]}, pretrained_backbone_weights=None, dim_model=32,
+        dim_feedforward=64, n_encoder_layers=1, n_vae_encoder_layers=1, chunk_size=5, n_action_steps=5,
+        device="cpu", push_to_hub=False,
+    )
+    ckpt = tmp_path / "ckpt"
+    ACTPolicy(cfg).save_pretrained(ckpt)
+    for pipeline in make_pre_post_processors(cfg, dataset_stats=None):
+        pipeline.save_pretrained(ckpt)
+    out = tmp_path / "eval"
+    cmd = [
+        sys.executable, "-m", "lerobot.scripts.lerobot_eval", f"--policy.path={ckpt}", "--policy.device=cpu",
+        "--env.type=equicontact_pih", "--env.variant=floating", "--env.image_size=32", "--env.episode_length=4",
+        "--env.clip_actions=true", "--eval.n_episodes=1", "--eval.batch_size=1", f"--output_dir={out}",
+    ]
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1"}
+    res = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=240)
+    assert res.returncode == 0, res.stderr[-3000:]
+    info = json.loads((out / "eval_info.json").read_text())
+    assert info["overall"]["n_episodes"] == 1
+    assert list(out.glob("videos/equicontact_pih_0/*.mp4"))

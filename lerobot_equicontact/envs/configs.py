@@ -49,7 +49,7 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
     distractors: bool = False
     render_mode: str = "rgb_array"
     wrench_noise_std: float = 0.0
-    clip_gains: bool = False  # clip out-of-range gains instead of raising (for learned policies)
+    clip_actions: bool = False  # clip positions/gains into bounds instead of raising (learned policies)
     policy_frame: str = "world"  # "world" | "ee"
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
@@ -104,7 +104,7 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
             "distractors": self.distractors,
             "render_mode": self.render_mode,
             "wrench_noise_std": self.wrench_noise_std,
-            "clip_gains": self.clip_gains,
+            "clip_actions": self.clip_actions,
             "max_episode_steps": self.episode_length,  # consumed by gym.make (TimeLimit); the env reads spec
         }
 

@@ -94,7 +94,7 @@ class PegInHoleEnv(gym.Env):
         render_size: int = 256,
         wrench_noise_std: float = 0.0,
         wrench_bias: Any = None,
-        clip_gains: bool = False,
+        clip_actions: bool = False,
         safety_force_limit: float = 30.0,
         gac_params: GACParams | None = None,
         reference_noise: tuple[float, float] = (0.02, 8.0),
@@ -134,7 +134,7 @@ class PegInHoleEnv(gym.Env):
             raise ValueError(f"wrench_bias: expected 6 finite numbers [f (N); m (N m)], got {wrench_bias!r}.")
         if not (np.isfinite(self.wrench_noise_std) and self.wrench_noise_std >= 0):
             raise ValueError(f"wrench_noise_std: expected a finite value >= 0, got {wrench_noise_std!r}.")
-        self.clip_gains = bool(clip_gains)
+        self.clip_actions = bool(clip_actions)
         self.safety_force_limit = float(safety_force_limit)
         self.task_description = PIH_PLACE_PROMPTS[0]
         self.task = "peg_in_hole"
@@ -242,6 +242,10 @@ class PegInHoleEnv(gym.Env):
             raise ValueError(f"action: expected shape ({n},) = {layout} for action_type={self.action_type!r}, got {a.shape}.")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action: contains NaN or Inf at indices {np.flatnonzero(~np.isfinite(a)).tolist()}.")
+        if self.clip_actions:  # opt-in: tolerate a learned policy's overshoot (NaN/degenerate still raise)
+            a[:3] = np.clip(a[:3], WORKSPACE_LOW, WORKSPACE_HIGH)
+            if n == 15:
+                a[9:] = np.clip(a[9:], self.gain_low, self.gain_high)
         p = a[:3]
         if np.any(p < WORKSPACE_LOW) or np.any(p > WORKSPACE_HIGH):
             raise ValueError(f"action position {p.round(3).tolist()} m is outside the workspace box {WORKSPACE_LOW.tolist()}..{WORKSPACE_HIGH.tolist()} (world frame).")
@@ -252,8 +256,6 @@ class PegInHoleEnv(gym.Env):
                              f"defined (got {a[3:9].round(4).tolist()}); send the first two columns of R.")
         with geo.checks_disabled():
             g_d = geo.make_pose(geo.rot6d_to_matrix(a[3:9]), p)
-        if n == 15 and self.clip_gains and np.all(np.isfinite(a[9:])):
-            a[9:] = np.clip(a[9:], self.gain_low, self.gain_high)  # opt-in: tolerate a policy's overshoot
         gains = self._check_gains(a[9:]) if n == 15 else self.fixed_gains
         return g_d, gains
 
