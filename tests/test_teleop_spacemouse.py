@@ -3,6 +3,7 @@ gain modes, pose integration and the error paths (no device, unknown key)."""
 
 import logging
 import os
+import sys
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
@@ -204,10 +205,16 @@ def test_replay_file_round_trip_and_config_errors(tmp_path):
         ReplayBackend.from_file(tmp_path / "missing.jsonl")
 
 
-def test_no_device_error_names_the_fix(monkeypatch):
-    import hid
+def fake_hid(monkeypatch, devices, device_cls=None):
+    """Stand-in for cython-hidapi's ``hid`` module (tests must not need the real library or a device)."""
+    import types
 
-    monkeypatch.setattr(hid, "enumerate", lambda *a, **k: [])
+    module = types.SimpleNamespace(enumerate=lambda *a, **k: devices, device=device_cls or object)
+    monkeypatch.setitem(sys.modules, "hid", module)
+
+
+def test_no_device_error_names_the_fix(monkeypatch):
+    fake_hid(monkeypatch, [])
     with pytest.raises(SpaceMouseNotFoundError) as err:
         HidapiBackend()
     msg = str(err.value)
@@ -219,17 +226,21 @@ def test_no_device_error_names_the_fix(monkeypatch):
     assert not teleop.is_connected
 
 
-def test_device_found_but_not_readable_points_to_udev_rule(monkeypatch):
-    import hid
+def test_missing_hid_library_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "hid", None)  # import hid -> ImportError
+    with pytest.raises(SpaceMouseNotFoundError, match="cannot import the 'hid' module") as err:
+        HidapiBackend()
+    assert "pip install 'lerobot_policy_equicontact[spacemouse]'" in str(err.value)
 
+
+def test_device_found_but_not_readable_points_to_udev_rule(monkeypatch):
     info = {"vendor_id": COMPACT.vendor_id, "product_id": COMPACT.product_id, "path": b"/dev/hidraw7"}
-    monkeypatch.setattr(hid, "enumerate", lambda *a, **k: [info])
 
     class Unreadable:
         def open_path(self, path):
             raise OSError("open failed")
 
-    monkeypatch.setattr(hid, "device", Unreadable)
+    fake_hid(monkeypatch, [info], Unreadable)
     with pytest.raises(SpaceMouseNotFoundError, match="permission") as err:
         HidapiBackend()
     assert "SpaceMouseCompact" in str(err.value) and "99-spacemouse.rules" in str(err.value)
