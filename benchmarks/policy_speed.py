@@ -69,10 +69,12 @@ def batch(batch_size: int, image_size: int, chunk: int, with_action: bool) -> di
     return b
 
 
-def timed(fn) -> float:
-    t = time.perf_counter()
+def timed(fn) -> tuple[float, float]:
+    """(wall-clock seconds, process CPU seconds) of one call. On a shared machine the CPU time of a
+    single-threaded run is the better estimate of the unloaded latency (waiting is not counted)."""
+    t, c = time.perf_counter(), time.process_time()
     fn()
-    return time.perf_counter() - t
+    return time.perf_counter() - t, time.process_time() - c
 
 
 def train_step_fn(policy, optimizer, data):
@@ -87,8 +89,8 @@ def train_step_fn(policy, optimizer, data):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--train-steps", type=int, default=5)
-    parser.add_argument("--infer-steps", type=int, default=30)
+    parser.add_argument("--train-steps", type=int, default=3)
+    parser.add_argument("--infer-steps", type=int, default=15)
     parser.add_argument("--batch-size", type=int, default=8)
     parser.add_argument("--image-size", type=int, default=128)
     parser.add_argument("--chunk", type=int, default=60)
@@ -111,10 +113,12 @@ def main() -> None:
         steps[name] = train_step_fn(policy, optimizer, train_data)
         if not args.skip_train:
             steps[name]()  # warm-up
-    train = {name: [] if not args.skip_train else [float("nan")] for name in policies}
-    for _ in range(0 if args.skip_train else args.train_steps):
+    nan = (float("nan"), float("nan"))
+    train = {name: [] if not args.skip_train else [nan] for name in policies}
+    for i in range(0 if args.skip_train else args.train_steps):
         for name in policies:
             train[name].append(timed(steps[name]))
+            print(f"  train step {i} {name}: {train[name][-1][0] * 1e3:.0f} ms", flush=True)
 
     obs = batch(1, args.image_size, args.chunk, with_action=False)
     act.eval(), gc.eval()
@@ -150,20 +154,28 @@ def main() -> None:
         with torch.autocast("cpu", dtype=torch.bfloat16):
             bf16_diff = (reference - gc_fast.predict_action_chunk(obs).float()).abs().max().item()
 
-    med = {k: statistics.median(v) for k, v in {**train, **infer}.items()}
+    wall = {k: statistics.median(w for w, _ in v) for k, v in {**train, **infer}.items()}
+    cpu = {k: statistics.median(c for _, c in v) for k, v in {**train, **infer}.items()}
     print(f"torch {torch.__version__}, {args.threads} threads, {platform.processor() or platform.machine()}, "
-          f"batch {args.batch_size}, images 2x{args.image_size}^2, chunk {args.chunk}, dim_model {args.dim_model}, "
-          f"dim_feedforward {args.dim_feedforward}, encoder layers {args.n_encoder_layers}")
-    print("\n| measurement | ACT | G-CompACT | ratio |\n|---|---:|---:|---:|")
-    print(f"| training step (batch {args.batch_size}) | {med['act'] * 1e3:.0f} ms | {med['gcompact'] * 1e3:.0f} ms "
-          f"| {med['gcompact'] / med['act']:.2f}x |")
-    print(f"| prediction, batch 1 (ACT: chunk; G-CompACT: select_action + ensembling) | {med['act chunk'] * 1e3:.1f} ms "
-          f"| {med['gcompact step'] * 1e3:.1f} ms | {med['gcompact step'] / med['act chunk']:.2f}x |")
-    print(f"| G-CompACT step, optimize_for_inference() | | {med['gcompact step (optimized)'] * 1e3:.1f} ms "
-          f"| {med['gcompact step (optimized)'] / med['act chunk']:.2f}x |")
-    print(f"| G-CompACT step, optimize_for_inference() + bf16 autocast | | "
-          f"{med['gcompact step (optimized, bf16)'] * 1e3:.1f} ms | {med['gcompact step (optimized, bf16)'] / med['act chunk']:.2f}x |")
-    print(f"| of which: ResNet-18 trunk on the 2 cameras (plain) | | {med['trunk, 2 cameras'] * 1e3:.1f} ms | |")
+          f"load average {os.getloadavg()[0]:.1f}, batch {args.batch_size}, images 2x{args.image_size}^2, chunk "
+          f"{args.chunk}, dim_model {args.dim_model}, dim_feedforward {args.dim_feedforward}, "
+          f"encoder layers {args.n_encoder_layers}; medians of {args.train_steps} training / {args.infer_steps} "
+          "inference repetitions")
+    print("\n| measurement | ACT wall | G-CompACT wall | ratio | ACT CPU | G-CompACT CPU | ratio |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+
+    def row(label: str, act_key: str | None, gc_key: str) -> None:
+        cells = []
+        for table in (wall, cpu):
+            a, g = (table[act_key] if act_key else None), table[gc_key]
+            cells += [f"{a * 1e3:.1f} ms" if a else "", f"{g * 1e3:.1f} ms", f"{g / a:.2f}x" if a else ""]
+        print(f"| {label} | " + " | ".join(cells) + " |")
+
+    row(f"training step (batch {args.batch_size})", "act", "gcompact")
+    row("prediction at batch 1 (ACT: a chunk; G-CompACT: select_action with ensembling)", "act chunk", "gcompact step")
+    row("G-CompACT step after optimize_for_inference()", "act chunk", "gcompact step (optimized)")
+    row("G-CompACT step, optimize_for_inference() + bf16 autocast", "act chunk", "gcompact step (optimized, bf16)")
+    row("of which: ResNet-18 trunk on the 2 cameras (plain fp32)", None, "trunk, 2 cameras")
     print(f"\nmax |action difference| vs plain (normalized units): optimized {max_diff:.2e}, "
           f"optimized + bf16 {bf16_diff:.2e}")
 
