@@ -41,7 +41,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--checkpoint", help="trained Diff-EDF folder (lerobot-equicontact train-edf); else train here")
     ap.add_argument("--train-scenes", type=int, default=20)
-    ap.add_argument("--train-steps", type=int, default=600)
+    ap.add_argument("--train-steps", type=int, default=1500)
     ap.add_argument("--held-out", type=int, default=10, help="held-out scenes per kind (flat, tilted)")
     ap.add_argument("--seed", type=int, default=1000, help="held-out scene seed (training uses 0)")
     ap.add_argument("--threads", type=int, default=1)

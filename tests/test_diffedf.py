@@ -162,3 +162,15 @@ def test_provider_postprocess_overrides_are_checked():
         DiffEDFReference(_tiny_model(torch.float32), postprocess={"trimm": 2})
     provider = DiffEDFReference(_tiny_model(torch.float32), postprocess={"trim": 2, "keep_best": None})
     assert provider.postprocess == {"trim": 2, "keep_best": None}
+
+
+def test_from_pretrained_with_a_hub_repo_id_goes_through_the_hub_client(monkeypatch, tmp_path):
+    """A repo id (not a folder) is resolved by huggingface_hub; offline and uncached it fails loudly."""
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    monkeypatch.setenv("HF_HUB_CACHE", str(tmp_path / "empty_cache"))
+    import huggingface_hub.constants as hub_constants
+
+    monkeypatch.setattr(hub_constants, "HF_HUB_OFFLINE", True)
+    monkeypatch.setattr(hub_constants, "HF_HUB_CACHE", str(tmp_path / "empty_cache"))
+    with pytest.raises(FileNotFoundError):
+        DiffEDFReference.from_pretrained("lerobot-equicontact/diffedf-does-not-exist")

@@ -21,7 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--output-dir", required=True, help="checkpoint folder (config.json, model.safetensors, training_log.json)")
     p.add_argument("--num-scenes", type=int, default=20, help="training scenes, half flat and half tilted (default 20)")
-    p.add_argument("--steps", type=int, default=600, help="optimisation steps (default 600)")
+    p.add_argument("--steps", type=int, default=1500, help="optimisation steps (default 1500, about 5-7 min on one CPU thread)")
     p.add_argument("--lr", type=float, default=3e-3, help="peak learning rate (one-cycle schedule)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--source", choices=("sim", "synthetic"), default="sim",
