@@ -164,3 +164,23 @@ def test_lerobot_train_trains_and_checkpoints_reload_param_exact(tmp_path):
     obs = {k: v[0] for k, v in observation(batch_size=1).items()}
     action = post(policy.select_action(pre(obs)))
     assert action.shape == (1, 12) and torch.isfinite(action).all()
+
+
+@pytest.mark.parametrize("weights, name, pretrained", [
+    ("DEFAULT", "resnet50_clip.openai", True), ("openai", "resnet50_clip.openai", True), (None, "resnet50_clip", False),
+])
+def test_clip_rn50_weight_names_map_to_timm_hub_models(monkeypatch, weights, name, pretrained):
+    timm = pytest.importorskip("timm")
+    from lerobot_equicontact.policies.gcompact.vision import ClipRN50Trunk
+
+    class Called(Exception):
+        pass
+
+    def fake_create_model(model_name, pretrained=False, **kwargs):
+        raise Called(model_name, pretrained)
+
+    monkeypatch.setattr(timm, "create_model", fake_create_model)
+    with pytest.raises(Called) as info:
+        ClipRN50Trunk(weights)
+    assert info.value.args == (name, pretrained)
+    assert timm.models.get_pretrained_cfg("resnet50_clip.openai").hf_hub_id == "timm/resnet50_clip.openai"
