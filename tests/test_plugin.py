@@ -55,13 +55,17 @@ def test_failing_import_is_loud():
 
 
 def test_import_is_light():
+    """Our import adds no heavy module beyond what LeRobot's own registries already import
+    (lerobot.configs pulls torchvision, lerobot.processor transformers, lerobot.policies cv2)."""
     out = run_py(
         """
-        import sys, time
-        t = time.perf_counter()
+        import sys
+        import lerobot.configs, lerobot.envs.configs, lerobot.policies, lerobot.processor, lerobot.robots, lerobot.teleoperators
+        before = set(sys.modules)
         import lerobot_equicontact
-        heavy = [m for m in ("mujoco", "torchvision", "transformers", "hid", "pynput", "e3nn") if m in sys.modules]
-        print(",".join(heavy))
+        added = set(sys.modules) - before
+        heavy = ("mujoco", "hid", "pynput", "e3nn", "timm", "open_clip", "torchvision.models", "cv2", "pinocchio")
+        print(",".join(sorted(m for m in added if m.split(".")[0] in heavy or m in heavy)))
         """
     )
     assert out.returncode == 0, out.stderr

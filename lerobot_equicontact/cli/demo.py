@@ -1,0 +1,136 @@
+"""``lerobot-equicontact demo``: the whole EquiContact pipeline on an embedded default.
+
+1. collect scripted-expert demonstrations on the fixed flat platform (world frame);
+2. convert them to the end-effector frame (GCEV + wrench in, relative pose + log10 gains out);
+3. train a small G-CompACT with ``lerobot-train`` (reference-noise augmentation on);
+4. evaluate it with ``lerobot-eval`` on the training platform and on platform poses never seen
+   (reference frames perturbed like the paper's Diff-EDF errors);
+5. print the success table and keep the evaluation videos.
+
+Every stage is the same command a user would type (printed before it runs), so the demo doubles as
+a worked example. Stages whose output already exists are skipped (``--force`` redoes them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+DEFAULT_SCENARIOS = ("flat_in_dist", "flat_ood", "tilted_30", "x90")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="run the whole pipeline (collect -> convert -> train -> evaluate) on a small default",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--output-dir", type=Path, default=Path("outputs/demo"), help="where data, checkpoints, videos go")
+    p.add_argument("--episodes", type=int, default=30, help="expert demonstrations to collect")
+    p.add_argument("--train-steps", type=int, default=1500, help="G-CompACT optimisation steps")
+    p.add_argument("--batch-size", type=int, default=8)
+    p.add_argument("--eval-episodes", type=int, default=4, help="evaluation episodes per scenario")
+    p.add_argument("--scenarios", nargs="+", default=list(DEFAULT_SCENARIOS),
+                   help="env presets to evaluate on (flat_in_dist is the training platform)")
+    p.add_argument("--variant", choices=["floating", "arm"], default="floating",
+                   help="floating gripper (fast, default) or the 7-DoF torque-controlled arm")
+    p.add_argument("--image-size", type=int, default=64, help="wrist-camera resolution (square)")
+    p.add_argument("--reference", choices=["ground_truth", "noisy"], default="noisy",
+                   help="reference frame at evaluation: exact, or perturbed like Diff-EDF's errors")
+    p.add_argument("--device", default="cpu", help="torch device for training and evaluation")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--force", action="store_true", help="redo stages whose outputs exist")
+    p.set_defaults(func=run)
+
+
+def _bin(name: str) -> str:
+    """The console script installed next to this interpreter (works without an activated venv)."""
+    candidate = Path(sys.executable).with_name(name)
+    return str(candidate) if candidate.exists() else name
+
+
+def _run(cmd: list[str], log: Path | None = None) -> None:
+    print("\n$ " + " ".join(shlex.quote(c) for c in cmd), flush=True)
+    env = {**os.environ, "HF_HUB_OFFLINE": os.environ.get("HF_HUB_OFFLINE", "1"),
+           "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "WANDB_MODE": "disabled"}
+    t = time.perf_counter()
+    proc = subprocess.run(cmd, env=env)
+    if proc.returncode != 0:
+        raise SystemExit(f"demo: stage failed (exit {proc.returncode}): {' '.join(cmd[:2])} ...")
+    print(f"   ({time.perf_counter() - t:.0f} s)", flush=True)
+
+
+def _read_success(eval_dir: Path) -> tuple[int, int]:
+    """(successes, episodes) from the ``eval_info.json`` that ``lerobot-eval`` writes."""
+    info = json.loads((eval_dir / "eval_info.json").read_text())
+    successes = [bool(s) for task in info.get("per_task", []) for s in task["metrics"]["successes"]]
+    if successes:
+        return sum(successes), len(successes)
+    overall = info["overall"]
+    n = int(overall["n_episodes"])
+    return round(float(overall["pc_success"]) * n / 100.0), n
+
+
+def run(args: argparse.Namespace) -> int:
+    out = args.output_dir.resolve()
+    world, ee = out / "data" / "pih_world", out / "data" / "pih_ee"
+    train_dir = out / "train"
+    t0 = time.perf_counter()
+
+    if args.force:
+        for d in (world, ee, train_dir, out / "eval"):
+            shutil.rmtree(d, ignore_errors=True)
+    if not (world / "meta" / "info.json").exists():
+        shutil.rmtree(world, ignore_errors=True)
+        _run([_bin("lerobot-equicontact"), "collect", "--output-repo-id", "local/pih_world", "--root", str(world),
+              "--episodes", str(args.episodes), "--preset", "flat_in_dist", "--variant", args.variant,
+              "--image-size", str(args.image_size), "--seed", str(args.seed)])
+    if not (ee / "meta" / "info.json").exists():
+        shutil.rmtree(ee, ignore_errors=True)
+        _run([_bin("lerobot-equicontact"), "convert", "--repo-id", "local/pih_world", "--root", str(world),
+              "--output-repo-id", "local/pih_ee", "--output-root", str(ee)])
+    ckpt = train_dir / "checkpoints" / "last" / "pretrained_model"
+    if not ckpt.exists():
+        shutil.rmtree(train_dir, ignore_errors=True)
+        _run([_bin("lerobot-train"), "--policy.type=gcompact", "--dataset.repo_id=local/pih_ee",
+              f"--dataset.root={ee}", f"--policy.device={args.device}", "--policy.push_to_hub=false",
+              "--policy.pretrained_backbone_weights=null", "--policy.text_encoder=null",
+              "--policy.dim_model=128", "--policy.dim_feedforward=512", "--policy.n_encoder_layers=2",
+              "--policy.n_decoder_layers=1", "--policy.n_vae_encoder_layers=2",
+              "--policy.chunk_size=30", "--policy.n_action_steps=1", "--policy.optimizer_lr=3e-4",
+              "--policy.optimizer_lr_backbone=3e-5",
+              f"--steps={args.train_steps}", f"--batch_size={args.batch_size}", "--num_workers=0",
+              f"--save_freq={args.train_steps}", f"--log_freq={max(1, args.train_steps // 10)}",
+              f"--seed={args.seed}", f"--output_dir={train_dir}", "--wandb.enable=false"])
+
+    results: dict[str, tuple[int, int]] = {}
+    for scenario in args.scenarios:
+        eval_dir = out / "eval" / scenario
+        if not (eval_dir / "eval_info.json").exists():
+            shutil.rmtree(eval_dir, ignore_errors=True)
+            _run([_bin("lerobot-eval"), f"--policy.path={ckpt}", f"--policy.device={args.device}",
+                  "--env.type=equicontact_pih", f"--env.preset={scenario}", "--env.policy_frame=ee",
+                  f"--env.variant={args.variant}", f"--env.image_size={args.image_size}",
+                  f"--env.reference={args.reference}", f"--eval.n_episodes={args.eval_episodes}",
+                  f"--eval.batch_size={min(2, args.eval_episodes)}", f"--seed={args.seed + 1000}",
+                  f"--output_dir={eval_dir}"])
+        results[scenario] = _read_success(eval_dir)
+
+    print("\nEquiContact demo: G-CompACT trained on the flat platform only "
+          f"({args.episodes} demos, {args.train_steps} steps, {args.variant} variant, reference={args.reference})\n")
+    print(f"| {'scenario':14s} | {'seen in training':16s} | success |")
+    print(f"|{'-' * 16}|{'-' * 18}|---------|")
+    for scenario, (ok, n) in results.items():
+        seen = "yes" if scenario == "flat_in_dist" else "no"
+        print(f"| {scenario:14s} | {seen:16s} | {ok:>3d} / {n:<3d}|")
+    print(f"\nVideos: {out / 'eval'}/<scenario>/videos   Checkpoint: {ckpt}")
+    print(f"Total time: {(time.perf_counter() - t0) / 60:.1f} min")
+    return 0
