@@ -174,3 +174,8 @@ def test_from_pretrained_with_a_hub_repo_id_goes_through_the_hub_client(monkeypa
     monkeypatch.setattr(hub_constants, "HF_HUB_CACHE", str(tmp_path / "empty_cache"))
     with pytest.raises(FileNotFoundError):
         DiffEDFReference.from_pretrained("lerobot-equicontact/diffedf-does-not-exist")
+
+
+def test_provider_without_a_model_warns_that_it_is_untrained():
+    with pytest.warns(UserWarning, match="UNTRAINED"):
+        DiffEDFReference(config=DiffEDFConfig(**TINY))

@@ -19,10 +19,11 @@ def test_train_edf_cli_writes_a_loadable_checkpoint(tmp_path, source):
     from lerobot_equicontact.cli.main import main
 
     out = tmp_path / "edf"
-    rc = main(["train-edf", "--output-dir", str(out), "--num-scenes", "2", "--steps", "3", "--source", source])
+    rc = main(["train-edf", "--output-dir", str(out), "--num-scenes", "2", "--num-any-scenes", "1",
+               "--steps", "3", "--source", source])
     assert rc == 0
     log = json.loads((out / "training_log.json").read_text())
-    assert len(log["history"]) == 3 and len(log["scene_poses"]) == 2
+    assert len(log["history"]) == 3 and len(log["scene_poses"]) == 3
     assert set(log["train_rmse"]) == {"e_T,x", "e_T,y", "e_T,z", "e_R,x", "e_R,y", "e_R,z"}
 
     from lerobot_equicontact.reference.diffedf import DiffEDFReference

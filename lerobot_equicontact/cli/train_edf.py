@@ -21,6 +21,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--output-dir", required=True, help="checkpoint folder (config.json, model.safetensors, training_log.json)")
     p.add_argument("--num-scenes", type=int, default=20, help="training scenes, half flat and half tilted (default 20)")
+    p.add_argument("--num-any-scenes", type=int, default=0,
+                   help="extra scenes with uniformly random board rotations (held up, seen from any side); "
+                        "not in the paper, helps the y45/x90/x135 presets (default 0)")
     p.add_argument("--steps", type=int, default=1500, help="optimisation steps (default 1500, about 5-7 min on one CPU thread)")
     p.add_argument("--lr", type=float, default=3e-3, help="peak learning rate (one-cycle schedule)")
     p.add_argument("--seed", type=int, default=0)
@@ -45,8 +48,8 @@ def run(args: argparse.Namespace) -> int:
     from lerobot_equicontact.reference.evaluation import COLUMNS, evaluate_provider, format_rmse_row
     from lerobot_equicontact.reference.scenes import simulated_scenes, synthetic_scenes
 
-    if args.num_scenes < 1 or args.steps < 1:
-        raise SystemExit("train-edf: --num-scenes and --steps must be >= 1.")
+    if args.num_scenes < 1 or args.steps < 1 or args.num_any_scenes < 0:
+        raise SystemExit("train-edf: --num-scenes and --steps must be >= 1 (--num-any-scenes >= 0).")
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     out = Path(args.output_dir)
@@ -54,16 +57,17 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     if args.source == "sim":
-        scenes = simulated_scenes(args.num_scenes, seed=args.seed, progress=True)
+        scenes = simulated_scenes(args.num_scenes, seed=args.seed, progress=True, num_any=args.num_any_scenes)
     else:
-        scenes = synthetic_scenes(args.num_scenes, seed=args.seed)
+        scenes = synthetic_scenes(args.num_scenes, seed=args.seed, num_any=args.num_any_scenes)
     t_data = time.perf_counter() - t0
 
     model = DiffEDFModel.from_pretrained(args.init) if args.init else DiffEDFModel(DiffEDFConfig(seed=args.seed))
     t0 = time.perf_counter()
     history = train_diffedf(model, scenes, steps=args.steps, lr=args.lr, seed=args.seed, progress=True)
     t_train = time.perf_counter() - t0
-    model.config.extra = {"source": args.source, "num_scenes": args.num_scenes, "steps": args.steps,
+    model.config.extra = {"source": args.source, "num_scenes": args.num_scenes,
+                          "num_any_scenes": args.num_any_scenes, "steps": args.steps,
                           "lr": args.lr, "seed": args.seed, "train_seconds": round(t_train, 1)}
     model.save_pretrained(out)
 

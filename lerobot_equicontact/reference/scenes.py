@@ -18,6 +18,7 @@ from .template import synthetic_scene
 
 FLAT_CENTER = (0.5, 0.0, 0.04)  # the env's flat_in_dist preset position
 TILTED_CENTER = (0.5, 0.05, 0.12)  # the env's tilted_30 preset position
+ANY_CENTER = (0.5, 0.1, 0.25)  # held up in front of the cameras (cf. the y45/x90/x135 presets)
 
 
 def random_scene_pose(rng: np.random.Generator, kind: str, translation: float = 0.08,
@@ -26,7 +27,8 @@ def random_scene_pose(rng: np.random.Generator, kind: str, translation: float = 
 
     ``"flat"``: the flat board (``R = Rz(yaw) Rx(pi)``, yaw uniform) moved by up to ``translation``
     in x/y around :data:`FLAT_CENTER`; ``"tilted"``: additionally tilted by an angle in
-    ``tilt_deg`` about a random horizontal axis, around :data:`TILTED_CENTER`.
+    ``tilt_deg`` about a random horizontal axis, around :data:`TILTED_CENTER`; ``"any"``: a
+    uniformly random rotation around :data:`ANY_CENTER` (the board held up, seen from any side).
     """
     yaw = rng.uniform(-np.pi, np.pi)
     R = geo.rot_z(yaw) @ geo.rot_x(np.pi)
@@ -36,21 +38,29 @@ def random_scene_pose(rng: np.random.Generator, kind: str, translation: float = 
         a = rng.uniform(0, 2 * np.pi)
         R = geo.so3_exp(np.array([np.cos(a), np.sin(a), 0.0]) * np.deg2rad(rng.uniform(*tilt_deg))) @ R
         center = TILTED_CENTER
+    elif kind == "any":
+        R = geo.quat_to_matrix(rng.normal(size=4))
+        center = ANY_CENTER
     else:
-        raise ValueError(f"kind: expected 'flat' or 'tilted', got {kind!r}.")
+        raise ValueError(f"kind: expected 'flat', 'tilted' or 'any', got {kind!r}.")
     p = np.asarray(center) + np.r_[rng.uniform(-translation, translation, 2), 0.0]
     return geo.make_pose(R, p)
 
 
-def scene_kinds(num_scenes: int) -> list[str]:
-    """Half flat, half tilted (flat first), as the paper's 10 + 10."""
+def scene_kinds(num_scenes: int, num_any: int = 0) -> list[str]:
+    """Half flat, half tilted (flat first), as the paper's 10 + 10, then ``num_any`` random-rotation scenes."""
+    if num_scenes < 0 or num_any < 0:
+        raise ValueError(f"scene counts must be >= 0, got num_scenes={num_scenes}, num_any={num_any}.")
     n_flat = (num_scenes + 1) // 2
-    return ["flat"] * n_flat + ["tilted"] * (num_scenes - n_flat)
+    return ["flat"] * n_flat + ["tilted"] * (num_scenes - n_flat) + ["any"] * num_any
 
 
 def simulated_scenes(num_scenes: int = 20, seed: int = 0, poses: list[np.ndarray] | None = None,
-                     progress: bool = False, image_size: int = 128) -> list[TrainingScene]:
-    """Render segmented platform clouds from the env's external cameras for random (or given) poses."""
+                     progress: bool = False, image_size: int = 128, num_any: int = 0) -> list[TrainingScene]:
+    """Render segmented platform clouds from the env's external cameras for random (or given) poses.
+
+    Random poses: :func:`scene_kinds` (``num_scenes`` flat/tilted + ``num_any`` any-rotation).
+    """
     import os
 
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -58,7 +68,7 @@ def simulated_scenes(num_scenes: int = 20, seed: int = 0, poses: list[np.ndarray
 
     rng = np.random.default_rng(seed)
     if poses is None:
-        poses = [random_scene_pose(rng, k) for k in scene_kinds(num_scenes)]
+        poses = [random_scene_pose(rng, k) for k in scene_kinds(num_scenes, num_any)]
     env = PegInHoleEnv(variant="floating", cameras=())
     scenes = []
     try:
@@ -76,11 +86,11 @@ def simulated_scenes(num_scenes: int = 20, seed: int = 0, poses: list[np.ndarray
     return scenes
 
 
-def synthetic_scenes(num_scenes: int = 20, seed: int = 0, occlusion: float = 0.1) -> list[TrainingScene]:
-    """Template-rendered scenes (no MuJoCo) for the same randomized flat/tilted poses."""
+def synthetic_scenes(num_scenes: int = 20, seed: int = 0, occlusion: float = 0.1, num_any: int = 0) -> list[TrainingScene]:
+    """Template-rendered scenes (no MuJoCo) for the same randomized poses."""
     rng = np.random.default_rng(seed)
     out = []
-    for i, kind in enumerate(scene_kinds(num_scenes)):
+    for i, kind in enumerate(scene_kinds(num_scenes, num_any)):
         pose = random_scene_pose(rng, kind)
         pts, col = synthetic_scene(pose, n_points=2500, seed=seed + i, occlusion=occlusion * (i % 2))
         out.append(TrainingScene(points=pts, colors=col, pose=pose))

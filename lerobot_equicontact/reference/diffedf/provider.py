@@ -20,6 +20,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import torch
 
@@ -46,6 +48,12 @@ class DiffEDFReference(ReferenceProvider):
         (``trim``, ``keep_best``, ``require_down``, ``tip_offset``), e.g. ``{"trim": 2, "keep_best": None}``
         for the paper's rule."""
         if model is None:
+            warnings.warn(
+                "DiffEDFReference() without a model builds an UNTRAINED network whose estimates are "
+                "meaningless; load one with DiffEDFReference.from_pretrained(dir_or_repo_id) "
+                "(train it with `lerobot-equicontact train-edf`).",
+                stacklevel=2,
+            )
             model = DiffEDFModel(config or DiffEDFConfig())
         elif config is not None:
             raise ValueError("DiffEDFReference: pass a model or a config, not both (the model carries its config).")
