@@ -27,6 +27,8 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
     """The simulated peg-in-hole task. Fields mirror ``PegInHoleEnv``'s keyword arguments.
 
     ``policy_frame="world"`` feeds the raw world-frame observations/actions (features below);
+    ``"world_wrench"`` feeds ``observation.state = [agent_pos, wrench]`` (15, the CompACT baseline's
+    world pose + F/T input; ``make_world_wrench_env_processors``);
     ``"ee"`` adds the env processors that convert observations to ``[GCEV, wrench]`` and the
     policy's end-effector-frame actions back to world actions
     (``lerobot_equicontact.processors.env_processors.make_equicontact_env_processors``).
@@ -50,13 +52,13 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
     render_mode: str = "rgb_array"
     wrench_noise_std: float = 0.0
     clip_actions: bool = False  # clip positions/gains into bounds instead of raising (learned policies)
-    policy_frame: str = "world"  # "world" | "ee"
+    policy_frame: str = "world"  # "world" | "world_wrench" | "ee"
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
-        if self.policy_frame not in ("world", "ee"):
-            raise ValueError(f"policy_frame: expected 'world' or 'ee', got {self.policy_frame!r}.")
+        if self.policy_frame not in ("world", "world_wrench", "ee"):
+            raise ValueError(f"policy_frame: expected 'world', 'world_wrench' or 'ee', got {self.policy_frame!r}.")
         if self.action_type not in ("pose_gains", "pose"):
             raise ValueError(f"action_type: expected 'pose_gains' or 'pose', got {self.action_type!r}.")
         action_dim = schema.WORLD_ACTION_DIM if self.action_type == "pose_gains" else schema.WORLD_POSE_DIM
@@ -111,6 +113,10 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
     def get_env_processors(self):
         if self.policy_frame == "world":
             return super().get_env_processors()
+        if self.policy_frame == "world_wrench":
+            from ..processors.env_processors import make_world_wrench_env_processors
+
+            return make_world_wrench_env_processors(self)
         try:
             from ..processors.env_processors import make_equicontact_env_processors
         except ImportError as e:  # pragma: no cover - only without the processors module

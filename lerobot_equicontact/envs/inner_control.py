@@ -5,8 +5,8 @@ OSC law (world frame, at the TCP site; ``J = [J_p; J_r]`` is ``6 x nv``)::
 
     e      = [p_t - p ; log(R_t R^T)]                  pose error (world axes)
     Lambda = (J M^-1 J^T)^-1                           task-space inertia
-    F      = Lambda (kp * e + kd * (V_ff - J qdot))     kd = 2 * zeta * sqrt(kp)
-    tau    = J^T F + qfrc_bias + N^T M (kp_n (q_0 - q) - kd_n qdot)
+    F      = Lambda (kp * e + kd * (V_ff - J qdot) - Jdot qdot)     kd = 2 * zeta * sqrt(kp)
+    tau    = J^T F + qfrc_bias - qfrc_passive + N^T M (kp_n (q_0 - q) - kd_n qdot)
 
 with ``N^T = I - J^T Lambda J M^-1`` the dynamically consistent null-space projector (posture
 task, arm only) and ``qfrc_bias`` the gravity + Coriolis forces (gravity compensation). The law is
@@ -58,6 +58,8 @@ class OperationalSpaceController:
         self.posture = posture
         nv = model.nv
         self._jac = np.zeros((6, nv))
+        self._jacdot = np.zeros((6, nv))
+        self._body_id = int(model.site_bodyid[self.site_id])
         self._M = np.zeros((nv, nv))
         self._eye = np.eye(nv)
         self.q0 = np.zeros(model.nq)
@@ -97,8 +99,12 @@ class OperationalSpaceController:
                 raise np.linalg.LinAlgError
         except np.linalg.LinAlgError:  # (near) singular arm: damp the task-space inertia
             Lam = np.linalg.pinv(Lam_inv, rcond=1e-4)
-        F = Lam @ (self._kp * e + self._kd * v_err)
-        tau = J.T @ F + data.qfrc_bias
+        # task-space bias: subtract Jdot qdot so the commanded acceleration is the task's own
+        mj.mj_jacDot(m, data, self._jacdot[:3], self._jacdot[3:], data.site_xpos[self.site_id], self._body_id)
+        F = Lam @ (self._kp * e + self._kd * v_err - self._jacdot @ data.qvel)
+        # cancel gravity/Coriolis and the joints' passive damping, so that the task-space dynamics
+        # do not depend on the arm's configuration (equivariance up to null-space/torque limits)
+        tau = J.T @ F + data.qfrc_bias - data.qfrc_passive
         if self.posture:
             dq = self.q0 - data.qpos
             a_null = self.gains.kp_null * dq - self._kd_null * data.qvel

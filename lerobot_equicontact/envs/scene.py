@@ -289,7 +289,7 @@ def build_mjcf(spec: SceneSpec) -> str:
     size = spec.offscreen_size
     return f"""<mujoco model="equicontact_peg_in_hole">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{PHYSICS_DT:.10g}" integrator="implicitfast" cone="elliptic" impratio="1"/>
+  <option timestep="{PHYSICS_DT:.10g}" integrator="implicitfast" cone="elliptic" impratio="1" tolerance="1e-10"/>
   <visual>
     <quality shadowsize="0" offsamples="0"/>
     <map znear="0.01" zfar="20"/>
