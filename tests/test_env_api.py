@@ -303,3 +303,26 @@ def test_lerobot_eval_runs_on_the_env(tmp_path):
     info = json.loads((out / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1
     assert list(out.glob("videos/equicontact_pih_0/*.mp4"))
+
+
+def test_grasp_points_lie_on_the_tool_in_the_tcp_frame(env):
+    pts = env.grasp_points(256)
+    assert pts.shape == (256, 3)
+    np.testing.assert_allclose(pts.max(0)[2], 0.0, atol=1e-9)  # the peg tip face is at the TCP
+    assert pts.min(0)[2] >= -sc.TOOL_TCP_OFFSET - 1e-9  # nothing behind the flange
+    peg = pts[:, 2] > -0.045  # the 50 mm protruding beyond the fingers: only the square peg
+    assert np.all(np.abs(pts[peg, :2]) <= sc.PEG_SIDE / 2 + 1e-9)
+    np.testing.assert_array_equal(pts, env.grasp_points(256))  # deterministic
+
+
+def test_expert_is_reproducible_from_the_env_seed():
+    from lerobot_equicontact.envs import ScriptedExpert
+
+    e = PegInHoleEnv(variant="floating", cameras=())
+    expert = ScriptedExpert(e)
+    runs = []
+    for _ in range(2):
+        obs, _ = e.reset(seed=42)
+        expert.reset()
+        runs.append(np.stack([expert.act(obs) for _ in range(3)]))
+    np.testing.assert_array_equal(runs[0], runs[1])

@@ -41,13 +41,19 @@ class ScriptedExpert:
     def __init__(self, env, align_noise: float = 0.0015, seed: int | None = None):
         self.env = env
         self.align_noise = float(align_noise)
+        self._seed = seed
         self.rng = np.random.default_rng(seed)
         self.dt = 1.0 / 30.0
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
+        """Start a new episode (call after ``env.reset``). Without any seed (here or at
+        construction) the alignment noise is drawn from the env's seeded RNG, so episodes are
+        reproducible from ``env.reset(seed=...)`` alone."""
         if seed is not None:
             self.rng = np.random.default_rng(seed)
+        elif self._seed is None and getattr(self.env, "np_random", None) is not None:
+            self.rng = np.random.default_rng(int(self.env.np_random.integers(2**31)))
         self.phase = "align"
         self._cmd = None  # commanded pose in the hole frame
         self._offset = self.rng.uniform(-self.align_noise, self.align_noise, 2)

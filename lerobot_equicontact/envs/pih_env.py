@@ -323,7 +323,8 @@ class PegInHoleEnv(gym.Env):
         self._max_penetration = 0.0
 
         self.reference_provider.reset(int(self.np_random.integers(2**31)))
-        scene = SceneObservation(true_pose=self.platform_pose.copy(), nominal_pose=self.platform_pose.copy())
+        scene = SceneObservation(true_pose=self.platform_pose.copy(), nominal_pose=self.platform_pose.copy(),
+                                 grasp_points=self.grasp_points())
         if self.reference_provider.needs_point_cloud:
             scene.points, scene.colors = self.point_cloud(segment=False)
         self.reference_pose = np.asarray(self.reference_provider.estimate(scene).pose, dtype=np.float64)
@@ -535,6 +536,46 @@ class PegInHoleEnv(gym.Env):
                 pts.append(geo.transform_points(g_cam, p_cam))
             cols.append(rgb[mask])
         return np.concatenate(pts, 0), np.concatenate(cols, 0)
+
+    def grasp_points(self, n: int = 512) -> np.ndarray:
+        """Points ``(n, 3)`` on the surfaces of the held tool (peg, fingers, hand) in the TCP frame:
+        Diff-EDF's ``O^grasp``. Deterministic (area-weighted, fixed seed); cached."""
+        if getattr(self, "_grasp_cache", None) is not None and len(self._grasp_cache) == n:
+            return self._grasp_cache.copy()
+        m, rng = self.model, np.random.default_rng(0)
+        tool = m.body("tool").id
+        G = self._mj.mjtGeom
+        parts = []  # (area, sampler) per geom
+        for gid in range(m.ngeom):
+            if m.geom_bodyid[gid] != tool or m.geom_contype[gid] == 0:
+                continue
+            size, t = m.geom_size[gid], int(m.geom_type[gid])
+            q = m.geom_quat[gid]
+            g_geom = geo.make_pose(geo.quat_to_matrix(np.array([q[1], q[2], q[3], q[0]])), m.geom_pos[gid].copy())
+            if t == int(G.mjGEOM_BOX):
+                area = 8 * (size[0] * size[1] + size[1] * size[2] + size[0] * size[2])
+            elif t == int(G.mjGEOM_CYLINDER):
+                area = 2 * np.pi * size[0] * (size[0] + 2 * size[1])
+            else:
+                continue
+            parts.append((area, t, size.copy(), g_geom))
+        areas = np.array([a for a, *_ in parts])
+        counts = rng.multinomial(n, areas / areas.sum())
+        pts = []
+        for (area, t, size, g_geom), k in zip(parts, counts):
+            if k == 0:
+                continue
+            if t == int(G.mjGEOM_BOX):
+                local = rng.uniform(-1, 1, (k, 3)) * size
+                axis = rng.integers(0, 3, k)  # project onto a random face (+-size along that axis)
+                local[np.arange(k), axis] = np.sign(rng.uniform(-1, 1, k)) * size[axis]
+            else:
+                ang = rng.uniform(0, 2 * np.pi, k)
+                local = np.stack([size[0] * np.cos(ang), size[0] * np.sin(ang), rng.uniform(-size[1], size[1], k)], -1)
+            pts.append(geo.transform_points(g_geom, local))
+        flange_pts = np.concatenate(pts, 0)
+        self._grasp_cache = geo.transform_points(geo.se3_inverse(self._tcp_in_flange), flange_pts)
+        return self._grasp_cache.copy()
 
     def close(self):
         for r in self._renderers.values():
