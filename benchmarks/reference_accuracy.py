@@ -73,15 +73,23 @@ def main() -> None:
     print(f"held-out scenes: flat {args.held_out}, tilted {args.held_out}, presets {list(PRESETS)}")
     print("\n| provider | scenes | " + " | ".join(COLUMNS) + " | max geodesic (deg) | s/estimate |")
     print("|---" * 10 + "|")
-    times = {}
+    times, per_preset = {}, {}
     for pname, prov in providers.items():
         all_s = []
         for sname, scenes in sets.items():
             res = evaluate_provider(prov, scenes, seed=args.seed)
             all_s.extend(res["seconds"])
+            if sname == "presets":
+                per_preset[pname] = [f"{np.linalg.norm(e[:3]):.1f} mm / {gd:.1f} deg"
+                                     for e, gd in zip(res["errors"], res["geodesic_deg"])]
             print(format_rmse_row(f"{pname} | {sname}", res["rmse"])
                   + f" {res['geodesic_deg'].max():.1f} | {np.mean(res['seconds']):.3f} |")
         times[pname] = float(np.mean(all_s))
+    print("\nper preset (translation error norm / geodesic rotation error):\n")
+    print("| provider | " + " | ".join(PRESETS) + " |")
+    print("|---" * (len(PRESETS) + 1) + "|")
+    for pname, cells in per_preset.items():
+        print(f"| {pname} | " + " | ".join(cells) + " |")
     base = times["Registration (PCA+ICP)"]
     t_edf = times["Diff-EDF (6 lowest energies)"]
     print(f"\nDiff-EDF training: {train_seconds if train_seconds is None else round(train_seconds, 1)} s CPU "

@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--num-scenes", type=int, default=20, help="training scenes, half flat and half tilted (default 20)")
     p.add_argument("--num-any-scenes", type=int, default=0,
                    help="extra scenes with uniformly random board rotations (held up, seen from any side); "
-                        "not in the paper, helps the y45/x90/x135 presets (default 0)")
+                        "not in the paper; in docs/benchmarks.md it fixed the x135 preset, not y45/x90 (default 0)")
     p.add_argument("--steps", type=int, default=1500, help="optimisation steps (default 1500, about 5-7 min on one CPU thread)")
     p.add_argument("--lr", type=float, default=3e-3, help="peak learning rate (one-cycle schedule)")
     p.add_argument("--seed", type=int, default=0)
