@@ -24,6 +24,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--push-to-hub", action="store_true", help="upload the converted dataset")
     p.add_argument("--private", action="store_true", help="with --push-to-hub: create a private repo")
     p.add_argument("--any-fps", action="store_true", help="accept a source fps other than the project's 30 Hz")
+    p.add_argument(
+        "--target",
+        choices=["ee", "world_pose", "world_pose_wrench"],
+        default="ee",
+        help="ee: the EE-frame dataset (default); world_pose / world_pose_wrench: world-frame baseline views "
+        "(ACT: state 9, action 9; CompACT: state = pose + wrench 15, action 15), see datasets/baselines.py",
+    )
     j = p.add_argument_group("joint-space sources (forward kinematics with pinocchio)")
     j.add_argument("--urdf", default=None, help="URDF of the arm whose joint positions the dataset stores")
     j.add_argument("--ee-frame", default=None, help="name of the end-effector frame in the URDF")
@@ -46,6 +53,18 @@ def run(args: argparse.Namespace) -> int:
     from ..datasets import schema
     from ..datasets.convert import convert_dataset
 
+    if args.target != "ee":
+        if args.urdf or args.ee_frame:
+            raise SystemExit("convert: --target world_pose/world_pose_wrench reads world-frame datasets only (drop --urdf).")
+        from ..datasets.baselines import make_baseline_view
+
+        out = make_baseline_view(args.target, args.repo_id, args.output_repo_id, root=args.root, output_root=args.output_root)
+        if args.push_to_hub:
+            from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+            LeRobotDataset(args.output_repo_id, root=out).push_to_hub(private=args.private)
+        print(f"wrote the {args.target} view -> {out}")
+        return 0
     transform = None
     if args.urdf or args.ee_frame:
         if not (args.urdf and args.ee_frame):

@@ -14,14 +14,11 @@ a worked example. Stages whose output already exists are skipped (``--force`` re
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import shlex
 import shutil
-import subprocess
-import sys
 import time
 from pathlib import Path
+
+from ._pipeline import _bin, _read_success, _run
 
 DEFAULT_SCENARIOS = ("flat_in_dist", "flat_ood", "tilted_30", "x90")
 
@@ -49,34 +46,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--force", action="store_true", help="redo stages whose outputs exist")
     p.set_defaults(func=run)
-
-
-def _bin(name: str) -> str:
-    """The console script installed next to this interpreter (works without an activated venv)."""
-    candidate = Path(sys.executable).with_name(name)
-    return str(candidate) if candidate.exists() else name
-
-
-def _run(cmd: list[str], log: Path | None = None) -> None:
-    print("\n$ " + " ".join(shlex.quote(c) for c in cmd), flush=True)
-    env = {**os.environ, "HF_HUB_OFFLINE": os.environ.get("HF_HUB_OFFLINE", "1"),
-           "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "WANDB_MODE": "disabled"}
-    t = time.perf_counter()
-    proc = subprocess.run(cmd, env=env)
-    if proc.returncode != 0:
-        raise SystemExit(f"demo: stage failed (exit {proc.returncode}): {' '.join(cmd[:2])} ...")
-    print(f"   ({time.perf_counter() - t:.0f} s)", flush=True)
-
-
-def _read_success(eval_dir: Path) -> tuple[int, int]:
-    """(successes, episodes) from the ``eval_info.json`` that ``lerobot-eval`` writes."""
-    info = json.loads((eval_dir / "eval_info.json").read_text())
-    successes = [bool(s) for task in info.get("per_task", []) for s in task["metrics"]["successes"]]
-    if successes:
-        return sum(successes), len(successes)
-    overall = info["overall"]
-    n = int(overall["n_episodes"])
-    return round(float(overall["pc_success"]) * n / 100.0), n
 
 
 def run(args: argparse.Namespace) -> int:

@@ -17,6 +17,7 @@ SUBCOMMAND_MODULES: list[str] = [
     "lerobot_equicontact.cli.finish_recording",
     "lerobot_equicontact.cli.demo",
     "lerobot_equicontact.cli.train_edf",
+    "lerobot_equicontact.cli.benchmark",
 ]
 
 DESCRIPTION = """\

@@ -14,7 +14,13 @@ Real arms taking world-frame pose commands (``RobotProcessorPipeline``): see
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
+
+import torch
+from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
+from lerobot.lerobot_types import TransitionKey
+from lerobot.processor.pipeline import ProcessorStep, ProcessorStepRegistry
 
 from ..datasets import schema
 from .frames import ActionConvention, require_per_step
@@ -63,3 +69,64 @@ def make_equicontact_robot_action_processor(convention: ActionConvention | str =
         steps=[EEToWorldActionStep(convention=ActionConvention(convention).value)],
         name="equicontact_robot_action_processor",
     )
+
+
+
+@ProcessorStepRegistry.register("equicontact/world_wrench_state")
+@dataclass
+class WorldWrenchStateStep(ProcessorStep):
+    """``observation.state <- [observation.state, observation.wrench]`` (9 + 6 = 15), world frame.
+
+    The observation of the CompACT baseline (paper Table "Benchmark Results"): the world EE pose
+    ``[p, rot6d]`` followed by the EE-frame wrench ``[f, m]``, the layout of the
+    ``world_pose_wrench`` dataset view (``lerobot_equicontact.datasets.baselines``). The wrench key
+    is kept (a policy ignores features it was not trained on).
+    """
+
+    state_key: str = schema.STATE
+    wrench_key: str = schema.WRENCH
+
+    def __call__(self, transition: dict) -> dict:
+        obs = transition.get(TransitionKey.OBSERVATION)
+        if obs is None:
+            return transition
+        missing = [k for k in (self.state_key, self.wrench_key) if k not in obs]
+        if missing:
+            raise KeyError(
+                f"equicontact/world_wrench_state: missing observation feature(s) {missing}; it needs the "
+                f"world EE pose '{self.state_key}' (9) and the wrench '{self.wrench_key}' (6)."
+            )
+        state, wrench = torch.as_tensor(obs[self.state_key]), torch.as_tensor(obs[self.wrench_key])
+        if state.shape[-1] != schema.WORLD_POSE_DIM or wrench.shape[-1] != schema.WRENCH_DIM:
+            raise ValueError(
+                f"equicontact/world_wrench_state: expected '{self.state_key}' (..., {schema.WORLD_POSE_DIM}) and "
+                f"'{self.wrench_key}' (..., {schema.WRENCH_DIM}), got {tuple(state.shape)} and {tuple(wrench.shape)}."
+            )
+        obs = dict(obs)
+        obs[self.state_key] = torch.cat([state, wrench.to(state)], dim=-1)
+        new = dict(transition)
+        new[TransitionKey.OBSERVATION] = obs
+        return new
+
+    def get_config(self) -> dict[str, Any]:
+        return {"state_key": self.state_key, "wrench_key": self.wrench_key}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        obs = dict(features.get(PipelineFeatureType.OBSERVATION, {}))
+        obs[self.state_key] = PolicyFeature(type=FeatureType.STATE, shape=(schema.WORLD_POSE_DIM + schema.WRENCH_DIM,))
+        return {**features, PipelineFeatureType.OBSERVATION: obs}
+
+
+def make_world_wrench_env_processors(cfg: Any = None) -> tuple[Any, Any]:
+    """``(env_preprocessor, env_postprocessor)`` for ``policy_frame="world_wrench"`` (CompACT baseline).
+
+    pre: :class:`WorldWrenchStateStep` (state 15 = world pose + wrench); post: identity (the policy
+    outputs the env's world action directly, 15 with ``action_type="pose_gains"``).
+    """
+    from lerobot.processor import PolicyProcessorPipeline
+
+    pre = PolicyProcessorPipeline(steps=[WorldWrenchStateStep()], name="equicontact_world_wrench_preprocessor")
+    post = PolicyProcessorPipeline(steps=[], name="equicontact_world_wrench_postprocessor")
+    return pre, post

@@ -1,0 +1,80 @@
+"""Shared helpers of the pipeline commands (``demo``, ``benchmark``): run LeRobot's CLIs as
+subprocesses (the exact command printed first) and read what ``lerobot-eval`` writes."""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+
+def _bin(name: str) -> str:
+    """The console script installed next to this interpreter (works without an activated venv)."""
+    candidate = Path(sys.executable).with_name(name)
+    return str(candidate) if candidate.exists() else name
+
+
+def _format(cmd: list[str]) -> str:
+    return " ".join(shlex.quote(c) for c in cmd)
+
+
+def _run(cmd: list[str], log: Path | None = None, stage: str = "demo") -> float:
+    """Run ``cmd`` (printed first); raise ``SystemExit`` naming the stage if it fails. Returns seconds.
+
+    ``log``: append the command and its output there instead of the terminal.
+    """
+    print("\n$ " + _format(cmd), flush=True)
+    env = {**os.environ, "HF_HUB_OFFLINE": os.environ.get("HF_HUB_OFFLINE", "1"),
+           "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "WANDB_MODE": "disabled"}
+    t = time.perf_counter()
+    if log is not None:
+        log.parent.mkdir(parents=True, exist_ok=True)
+        with open(log, "a") as f:
+            f.write("$ " + _format(cmd) + "\n")
+            f.flush()
+            proc = subprocess.run(cmd, env=env, stdout=f, stderr=subprocess.STDOUT)
+    else:
+        proc = subprocess.run(cmd, env=env)
+    if proc.returncode != 0:
+        where = f" (output in {log})" if log is not None else ""
+        raise SystemExit(f"{stage}: stage failed (exit {proc.returncode}): {' '.join(cmd[:2])} ...{where}")
+    dt = time.perf_counter() - t
+    print(f"   ({dt:.0f} s)", flush=True)
+    return dt
+
+
+def _read_success(eval_dir: Path) -> tuple[int, int]:
+    """(successes, episodes) from the ``eval_info.json`` that ``lerobot-eval`` writes."""
+    info = json.loads((eval_dir / "eval_info.json").read_text())
+    successes = [bool(s) for task in info.get("per_task", []) for s in task["metrics"]["successes"]]
+    if successes:
+        return sum(successes), len(successes)
+    overall = info["overall"]
+    n = int(overall["n_episodes"])
+    return round(float(overall["pc_success"]) * n / 100.0), n
+
+
+def _read_episodes(eval_dir: Path) -> list[dict]:
+    """Per-episode rows ``{episode, seed, success, sum_reward}`` from ``eval_info.json``.
+
+    LeRobot 0.6.1 writes ``per_task[i].metrics.successes`` (one bool per episode, in rollout
+    order); episode ``i`` of a run started with ``--seed=s`` used env seed ``s + i``.
+    """
+    info = json.loads((eval_dir / "eval_info.json").read_text())
+    rows: list[dict] = []
+    for task in info.get("per_task", []):
+        m = task["metrics"]
+        rewards = m.get("sum_rewards") or [float("nan")] * len(m["successes"])
+        for s, r in zip(m["successes"], rewards):
+            rows.append({"episode": len(rows), "success": bool(s), "sum_reward": float(r)})
+    if not rows and "per_episode" in info:
+        for ep in info["per_episode"]:
+            rows.append({"episode": int(ep["episode_ix"]), "success": bool(ep["success"]),
+                         "sum_reward": float(ep["sum_reward"]), "seed": ep.get("seed")})
+    if not rows:
+        raise ValueError(f"{eval_dir / 'eval_info.json'}: no per-episode successes found (not a lerobot-eval output?).")
+    return rows
