@@ -44,6 +44,17 @@ def test_principal_frame_is_left_equivariant_for_generic_clouds():
     assert np.linalg.det(principal_frame(X)[:3, :3]) == pytest.approx(1.0)
 
 
+def test_alignment_helpers_match_between_numpy_and_torch():
+    torch = pytest.importorskip("torch")
+    rng = np.random.default_rng(7)
+    X = rng.gamma(2.0, size=(60, 3)) * [3.0, 2.0, 1.0]
+    Y = geo.transform_points(_random_pose(rng), X) + rng.normal(scale=0.01, size=X.shape)
+    R = geo.so3_exp(rng.normal(scale=0.3, size=(5, 3)))
+    np.testing.assert_allclose(kabsch(torch.as_tensor(X), torch.as_tensor(Y)).numpy(), kabsch(X, Y), atol=1e-10)
+    np.testing.assert_allclose(principal_frame(torch.as_tensor(X)).numpy(), principal_frame(X), atol=1e-10)
+    np.testing.assert_allclose(rotation_mean(torch.as_tensor(R)).numpy(), rotation_mean(R), atol=1e-10)
+
+
 def test_rotation_mean_is_bi_equivariant_and_exact_for_identical_rotations():
     rng = np.random.default_rng(2)
     R = geo.so3_exp(rng.normal(scale=0.3, size=(7, 3)))
