@@ -8,6 +8,7 @@ linear first (``[v; w]``, ``[f; m]``); quaternions are **(x, y, z, w)**; ``rot6d
 two columns of ``R``. See :mod:`.lie`, :mod:`.rotations`, :mod:`.layouts`, :mod:`.invariants`.
 """
 
+from .alignment import kabsch, principal_frame, rotation_angle, rotation_mean
 from .checks import check_pose, check_rotation, checks_disabled, checks_enabled, set_checks
 from .invariants import elastic_wrench, gcev
 from .layouts import (
