@@ -85,12 +85,12 @@ def test_arm_env_is_equivariant_within_tracking_tolerance():
     differs between the two joint configurations (null-space posture coupling through the
     numerically inverted task inertia, torque limits), measured <= 3e-5 m / 5e-5 rad in free space.
     In contact the arm's stiffer, heavier end effector bounces during the surface search (sub-mm
-    lift-offs, unfiltered impacts), which amplifies those differences chaotically into up to
-    ~3.3 mm while sliding (the spiral search spans 4 mm); the hole walls bring both runs back to
-    the same inserted state (~0.6 mm, the lateral play is 0.5 mm). So in contact the arm is
-    equivariant in outcome, not pathwise. Tolerances: 0.1 mm / 0.01 deg in free space, 5 mm /
+    lift-offs, unfiltered impacts), which amplifies those differences into up to ~1.2 mm / 0.1 deg
+    while sliding (measured for tilted_30, x90, x135); the hole walls bring both runs back to the
+    same inserted state (<= 0.2 mm; the lateral play is 0.5 mm). So in contact the arm is
+    equivariant in outcome, not pathwise. Tolerances: 0.1 mm / 0.01 deg in free space, 3 mm /
     0.5 deg while in contact, 1 mm at the end, and both runs succeed (checked in paired_rollout)."""
     free, contact = paired_rollout("arm", _g_l_for("tilted_30", None), steps=300)
     assert free[:, 0].max() < 1e-4 and free[:, 1].max() < np.deg2rad(0.01)
-    assert contact[:, 0].max() < 5e-3 and contact[:, 1].max() < np.deg2rad(0.5)
+    assert contact[:, 0].max() < 3e-3 and contact[:, 1].max() < np.deg2rad(0.5)
     assert contact[-1, 0] < 1e-3

@@ -12,8 +12,12 @@ Phases (hole frame, ``z`` into the hole, the surface at ``z = 0``):
    (slightly mis-estimated, ``align_noise``) hole centre with the peg axis along the hole axis;
 2. ``contact``: the target descends at 2 cm/s to ``CONTACT_PUSH`` below the surface (soft along
    ``z``: a ~3 N push); if the tip rests on the surface it spirals laterally (radius up to 4 mm);
-3. ``insert``: once the tip is ``ENTER_DEPTH`` below the surface (on the chamfer or inside), the target goes to the bottom plus
-   ``INSERT_PUSH`` at the true centre (soft laterally, stiff along ``z``).
+3. ``insert``: once the tip is ``ENTER_DEPTH`` below the surface (on the chamfer or inside), the
+   target goes (2.5 cm/s) to the bottom plus ``INSERT_PUSH`` at the true centre (soft laterally,
+   stiff along ``z``);
+4. ``recover``: if the depth has not progressed for ``JAM_TIMEOUT_S`` while inserting (a jam), the
+   target backs off ``JAM_BACKOFF`` with HIGH gains for ``JAM_RECOVER_S`` to straighten the peg,
+   then insertion resumes.
 """
 
 from __future__ import annotations
@@ -31,8 +35,11 @@ ENTER_DEPTH = 0.0005  # below the surface: the tip is over the chamfer or in the
 MAX_SPEED = 0.08  # m/s
 MAX_ANGULAR_SPEED = np.deg2rad(45.0)  # rad/s
 DESCENT_SPEED = 0.02
-INSERT_SPEED = 0.04
+INSERT_SPEED = 0.025
 ALIGN_TOL = (0.0015, np.deg2rad(1.5))
+JAM_TIMEOUT_S = 0.8  # no depth progress for this long while inserting = jammed
+JAM_BACKOFF = 0.004  # m
+JAM_RECOVER_S = 0.4
 
 
 class ScriptedExpert:
@@ -59,6 +66,9 @@ class ScriptedExpert:
         self._offset = self.rng.uniform(-self.align_noise, self.align_noise, 2)
         self._t_surface = 0.0
         self._t_phase = 0.0
+        self._t_stuck = 0.0
+        self._best_depth = -np.inf
+        self._jam_depth = 0.0
 
     def _move_towards(self, goal: np.ndarray, speed: float, ang_speed: float) -> None:
         c = self._cmd
@@ -97,19 +107,33 @@ class ScriptedExpert:
                 self.phase, self._t_phase = "insert", 0.0
             else:
                 on_surface = depth > -0.001 and self._cmd[2, 3] > 0.002
-                self._t_surface = self._t_surface + self.dt if on_surface else 0.0
+                if on_surface:  # brief lift-offs (bounces) pause the spiral instead of restarting it
+                    self._t_surface += self.dt
                 xy = self._offset.copy()
                 if self._t_surface > 0.3:  # spiral search around the estimate
                     t = self._t_surface - 0.3
-                    r = min(0.004, 0.0005 + 0.002 * t)
+                    r = min(0.004, 0.0005 + 0.003 * t)
                     xy = xy + r * np.array([np.cos(2 * np.pi * t), np.sin(2 * np.pi * t)])
                 z = min(self._cmd[2, 3] + DESCENT_SPEED * self.dt, CONTACT_PUSH)
                 self._cmd = geo.make_pose(np.eye(3), np.array([xy[0], xy[1], z]))
                 gains = gains_for(GainMode.CONTACT)
+        if self.phase == "recover":  # jammed: back off a little with stiff (HIGH) gains to straighten
+            self._cmd = geo.make_pose(np.eye(3), np.array([0.0, 0.0, max(self._jam_depth - JAM_BACKOFF, 0.001)]))
+            gains = gains_for(GainMode.HIGH)
+            if self._t_phase > JAM_RECOVER_S:
+                self.phase, self._t_phase, self._t_stuck = "insert", 0.0, 0.0
+        if self.phase == "insert":
+            if depth > self._best_depth + 0.0005:
+                self._best_depth, self._t_stuck = depth, 0.0
+            else:
+                self._t_stuck += self.dt
+            if self._t_stuck > JAM_TIMEOUT_S and depth < 0.8 * sc.HOLE_DEPTH:
+                self.phase, self._t_phase, self._jam_depth = "recover", 0.0, depth
+                self._best_depth = -np.inf
         if self.phase == "insert":
             goal = geo.make_pose(np.eye(3), np.array([0.0, 0.0, sc.HOLE_DEPTH + INSERT_PUSH]))
             start = self._cmd.copy()
-            start[2, 3] = min(start[2, 3], depth + 0.004)  # do not carry the contact push into the hole
+            start[2, 3] = min(start[2, 3], depth + 0.002)  # do not carry the contact push into the hole
             self._cmd = start
             self._move_towards(goal, INSERT_SPEED, MAX_ANGULAR_SPEED)
             gains = gains_for(GainMode.INSERTION)
