@@ -22,29 +22,43 @@ def _format(cmd: list[str]) -> str:
     return " ".join(shlex.quote(c) for c in cmd)
 
 
-def _run(cmd: list[str], log: Path | None = None, stage: str = "demo") -> float:
+def _run(cmd: list[str], log: Path | None = None, stage: str = "demo", extra_env: dict | None = None) -> float:
     """Run ``cmd`` (printed first); raise ``SystemExit`` naming the stage if it fails. Returns seconds.
 
     ``log``: append the command and its output there instead of the terminal.
     """
+    return _run_timed(cmd, log=log, stage=stage, extra_env=extra_env)[0]
+
+
+def _run_timed(cmd: list[str], log: Path | None = None, stage: str = "demo", extra_env: dict | None = None) -> tuple[float, float]:
+    """:func:`_run` returning ``(wall seconds, CPU seconds of the child process tree)``.
+
+    The CPU time comes from ``os.wait4`` on the child (user + system of it and its waited-for
+    descendants), so stages running in parallel threads are timed separately.
+    """
     print("\n$ " + _format(cmd), flush=True)
     env = {**os.environ, "HF_HUB_OFFLINE": os.environ.get("HF_HUB_OFFLINE", "1"),
-           "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "WANDB_MODE": "disabled"}
+           "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "WANDB_MODE": "disabled", **(extra_env or {})}
     t = time.perf_counter()
+    f = None
     if log is not None:
         log.parent.mkdir(parents=True, exist_ok=True)
-        with open(log, "a") as f:
-            f.write("$ " + _format(cmd) + "\n")
-            f.flush()
-            proc = subprocess.run(cmd, env=env, stdout=f, stderr=subprocess.STDOUT)
-    else:
-        proc = subprocess.run(cmd, env=env)
+        f = open(log, "a")
+        f.write("$ " + _format(cmd) + "\n")
+        f.flush()
+    try:
+        proc = subprocess.Popen(cmd, env=env, stdout=f, stderr=subprocess.STDOUT if f is not None else None)
+        _, status, usage = os.wait4(proc.pid, 0)
+        proc.returncode = os.waitstatus_to_exitcode(status)
+    finally:
+        if f is not None:
+            f.close()
     if proc.returncode != 0:
         where = f" (output in {log})" if log is not None else ""
         raise SystemExit(f"{stage}: stage failed (exit {proc.returncode}): {' '.join(cmd[:2])} ...{where}")
     dt = time.perf_counter() - t
-    print(f"   ({dt:.0f} s)", flush=True)
-    return dt
+    print(f"   ({stage}: {dt:.0f} s)", flush=True)
+    return dt, usage.ru_utime + usage.ru_stime
 
 
 def _read_success(eval_dir: Path) -> tuple[int, int]:

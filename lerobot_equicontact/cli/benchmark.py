@@ -32,7 +32,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ._pipeline import _bin, _format, _read_episodes, _run
+from ._pipeline import _bin, _format, _read_episodes, _run_timed
 
 #: Per-axis uniform reference noise whose RMS (a / sqrt(3)) is the middle of the paper's Diff-EDF
 #: RMSE range (Table "RMSE of Diff-EDF": 6-14 mm, 4-16 deg): a = 17.3 mm -> RMS 10 mm; 17.3 deg -> 10 deg.
@@ -65,8 +65,8 @@ TINY_MODEL = {"dim_model": 32, "dim_feedforward": 64, "n_encoder_layers": 1, "n_
 BUDGETS: dict[str, Budget] = {
     "tiny": Budget(2, 2, 2, 1, 32, "floating", TINY_MODEL, episode_length=15, force_episodes=1, eval_batch_size=1,
                    note="smoke test only: the numbers mean nothing"),
-    "small": Budget(30, 1500, 8, 20, 64, "floating", SMALL_MODEL,
-                    note="the default: about an hour on a 2-core CPU"),
+    "small": Budget(30, 800, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
+                    note="the default: about an hour on a 2-core CPU (--jobs 2)"),
     "full": Budget(100, 30000, 16, 20, 128, "arm", PAPER_MODEL, force_episodes=5, eval_batch_size=10,
                    note="for a GPU machine (--device cuda): the 7-DoF arm, paper-size transformer"),
 }
@@ -170,6 +170,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--device", default="cpu", help="torch device for training and evaluation")
     p.add_argument("--seed", type=int, default=0, help="collection and training seed")
     p.add_argument("--eval-seed", type=int, default=1000, help="first evaluation seed, shared by every row")
+    p.add_argument("--jobs", type=int, default=2,
+                   help="trainings/evaluations run in parallel, one torch thread each (default 2: one per core)")
     p.add_argument("--no-force-profile", action="store_true", help="skip the force-profile rollouts")
     p.add_argument("--force", action="store_true", help="redo stages whose outputs exist")
     p.set_defaults(func=run)
@@ -190,6 +192,7 @@ class _Plan:
     seed: int
     eval_seed: int
     log: Path
+    jobs: int = 1
     timings: dict = field(default_factory=dict)
     commands: list[str] = field(default_factory=list)
 
@@ -216,7 +219,7 @@ def run(args: argparse.Namespace) -> int:
         batch_size=args.batch_size or budget.batch_size, eval_episodes=args.eval_episodes or budget.eval_episodes,
         force_episodes=budget.force_episodes if args.force_episodes is None else args.force_episodes,
         rows=select_rows(args.rows), device=args.device, seed=args.seed, eval_seed=args.eval_seed,
-        log=out / "logs" / "benchmark.log",
+        log=out / "logs", jobs=max(1, args.jobs),
     )
     if args.force:
         for d in ("data", "train", "eval", "force_profile", "timings.json"):
@@ -235,23 +238,22 @@ def run(args: argparse.Namespace) -> int:
     save_timings()
     views = {m: _view(plan, world, METHODS[m].view) for m in methods}
     save_timings()
-    ckpts = {m: _train(plan, METHODS[m], views[m]) for m in methods}
-    save_timings()
+    ckpt_list = _parallel(plan, [lambda m=m: _train(plan, METHODS[m], views[m]) for m in methods], save_timings)
+    ckpts = dict(zip(methods, ckpt_list))
+    plan.commands += [_format(_train_cmd(plan, METHODS[m], views[m], plan.out / "train" / m)) for m in methods]
 
     from ..benchmark.report import EvalResult, write_outputs
 
-    results: list[EvalResult] = []
-    for row in plan.rows:
-        eval_dir = _evaluate(plan, row, ckpts[row.method])
-        save_timings()
-        results.append(EvalResult(row=row, episodes=_read_episodes(eval_dir), first_seed=plan.eval_seed))
+    eval_dirs = _parallel(plan, [lambda r=r: _evaluate(plan, r, ckpts[r.method]) for r in plan.rows], save_timings)
+    plan.commands += [_format(_eval_cmd(plan, r, ckpts[r.method], plan.out / "eval" / f"{r.key}__{r.scenario}")) for r in plan.rows]
+    results = [EvalResult(row=r, episodes=_read_episodes(d), first_seed=plan.eval_seed) for r, d in zip(plan.rows, eval_dirs)]
 
     profiles = {}
     if not args.no_force_profile and plan.force_episodes > 0:
         from ..benchmark.force_profile import force_profiles
 
         wanted = {k: v for k, v in FORCE_ROWS.items() if v[1] in ckpts}
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         cached = out / "force_profile" / "profiles.json"
         if not cached.exists():
             cmd_note = f"in-process rollouts ({plan.force_episodes} per method, seeds {plan.eval_seed}..)"
@@ -263,7 +265,8 @@ def run(args: argparse.Namespace) -> int:
             )
             cached.parent.mkdir(parents=True, exist_ok=True)
             cached.write_text(json.dumps(profiles))
-            plan.timings["force_profile"] = {"wall_s": time.perf_counter() - t}
+            plan.timings["force_profile"] = {"wall_s": round(time.perf_counter() - t, 1),
+                                             "cpu_s": round(time.process_time() - c, 1)}
             save_timings()
         profiles = json.loads(cached.read_text())
 
@@ -275,21 +278,36 @@ def run(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------------------- stages
 
+def _parallel(plan: _Plan, tasks: list, after_each) -> list:
+    """Run ``tasks`` (callables) ``plan.jobs`` at a time; results in task order."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=plan.jobs) as pool:
+        futures = [pool.submit(t) for t in tasks]
+        out = []
+        for f in futures:
+            out.append(f.result())
+            after_each()
+    return out
+
+
 def _stage(plan: _Plan, name: str, cmd: list[str] | None, fn=None) -> None:
-    """Run a stage (a subprocess ``cmd`` or an in-process ``fn``), timing wall and CPU seconds."""
+    """Run a stage (a subprocess ``cmd`` or an in-process ``fn``), timing wall and CPU seconds.
+
+    With ``--jobs`` > 1 each subprocess gets one torch/OpenMP thread (one per core).
+    """
     import resource
 
-    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    s0 = resource.getrusage(resource.RUSAGE_SELF)
     t = time.perf_counter()
     if cmd is not None:
-        plan.commands.append(_format(cmd))
-        _run(cmd, log=plan.log, stage=f"benchmark ({name})")
+        extra = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"} if plan.jobs > 1 else None
+        log = plan.log / (name.replace(" ", "_").replace(":", "_") + ".log")
+        _, cpu = _run_timed(cmd, log=log, stage=f"benchmark ({name})", extra_env=extra)
     else:
+        s0 = resource.getrusage(resource.RUSAGE_SELF)
         fn()
-    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    s1 = resource.getrusage(resource.RUSAGE_SELF)
-    cpu = (r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime) + (s1.ru_utime + s1.ru_stime - s0.ru_utime - s0.ru_stime)
+        s1 = resource.getrusage(resource.RUSAGE_SELF)
+        cpu = s1.ru_utime + s1.ru_stime - s0.ru_utime - s0.ru_stime
     plan.timings[name] = {"wall_s": round(time.perf_counter() - t, 1), "cpu_s": round(cpu, 1)}
 
 
@@ -298,11 +316,10 @@ def _collect(plan: _Plan) -> Path:
     cmd = [_bin("lerobot-equicontact"), "collect", "--output-repo-id", "local/pih_world", "--root", str(world),
            "--episodes", str(plan.episodes), "--preset", "flat_in_dist", "--variant", plan.budget.variant,
            "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed)]
+    plan.commands.append(_format(cmd))
     if not (world / "meta" / "info.json").exists():
         shutil.rmtree(world, ignore_errors=True)
         _stage(plan, "collect", cmd)
-    else:
-        plan.commands.append(_format(cmd))
     return world
 
 
@@ -353,8 +370,6 @@ def _train(plan: _Plan, method: Method, dataset: Path) -> Path:
     if not ckpt.exists():
         shutil.rmtree(train_dir, ignore_errors=True)
         _stage(plan, f"train {method.key}", cmd)
-    else:
-        plan.commands.append(_format(cmd))
     return ckpt
 
 
@@ -380,6 +395,4 @@ def _evaluate(plan: _Plan, row: Row, ckpt: Path) -> Path:
     if not (eval_dir / "eval_info.json").exists():
         shutil.rmtree(eval_dir, ignore_errors=True)
         _stage(plan, f"eval {row.id}", cmd)
-    else:
-        plan.commands.append(_format(cmd))
     return eval_dir

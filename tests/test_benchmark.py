@@ -1,0 +1,136 @@
+"""Benchmark: baseline dataset views, the CompACT ``world_wrench`` env frame, the command end to end."""
+
+import os
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import csv  # noqa: E402
+import hashlib  # noqa: E402
+import json  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import pytest  # noqa: E402
+import torch  # noqa: E402
+
+from lerobot_equicontact.datasets import schema  # noqa: E402
+from lerobot_equicontact.datasets.baselines import make_baseline_view, view_features  # noqa: E402
+from lerobot_equicontact.datasets.synthetic import write_synthetic_world_dataset  # noqa: E402
+
+torch.set_num_threads(1)
+
+
+def _data(root: Path) -> pd.DataFrame:
+    return pd.concat([pd.read_parquet(p) for p in sorted((root / "data").glob("*/*.parquet"))], ignore_index=True)
+
+
+def _stack(df: pd.DataFrame, key: str) -> np.ndarray:
+    return np.stack(df[key].values).astype(np.float64)
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory):
+    base = tmp_path_factory.mktemp("bench_views")
+    return write_synthetic_world_dataset("local/world", base / "world", num_episodes=3, num_frames=12, image_size=32, seed=3)
+
+
+@pytest.mark.parametrize("target", ["world_pose", "world_pose_wrench"])
+def test_baseline_view_is_a_slice_of_the_world_dataset(world, tmp_path, target):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    before = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in world.rglob("*") if p.is_file()}
+    out = make_baseline_view(target, "local/world", f"local/{target}", root=world, output_root=tmp_path / target)
+    src, dst = _data(world), _data(out)
+    state, wrench, action = _stack(src, schema.STATE), _stack(src, schema.WRENCH), _stack(src, schema.ACTION)
+    new_state, new_action = _stack(dst, schema.STATE), _stack(dst, schema.ACTION)
+    if target == "world_pose":
+        assert new_state.shape == (len(src), 9) and new_action.shape == (len(src), 9)
+        np.testing.assert_allclose(new_state, state, atol=1e-6)
+        np.testing.assert_allclose(new_action, action[:, :9], atol=1e-6)
+    else:
+        assert new_state.shape == (len(src), 15) and new_action.shape == (len(src), 15)
+        np.testing.assert_allclose(new_state[:, :9], state, atol=1e-6)
+        np.testing.assert_allclose(new_state[:, 9:], wrench, atol=1e-6)
+        np.testing.assert_allclose(new_action, action, atol=1e-6)
+    # the dataset opens, shapes and recomputed stats match the new columns, videos are copied unchanged
+    ds = LeRobotDataset(f"local/{target}", root=out)
+    assert tuple(ds.meta.features[schema.STATE]["shape"]) == (new_state.shape[1],)
+    assert tuple(ds.meta.features[schema.ACTION]["shape"]) == (new_action.shape[1],)
+    np.testing.assert_allclose(np.asarray(ds.meta.stats[schema.STATE]["mean"]), new_state.mean(0), rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(np.asarray(ds.meta.stats[schema.ACTION]["max"]), new_action.max(0), rtol=1e-5, atol=1e-6)
+    item = ds[len(ds) - 1]
+    assert item[schema.STATE].shape == (new_state.shape[1],) and item[schema.ACTION].shape == (new_action.shape[1],)
+    np.testing.assert_allclose(item[schema.STATE].numpy(), new_state[-1], atol=1e-6)
+    for v in (world / "videos").rglob("*.mp4"):
+        assert (out / v.relative_to(world)).read_bytes() == v.read_bytes()
+    after = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in world.rglob("*") if p.is_file()}
+    assert after == before, "the source dataset must stay untouched"
+
+
+def test_baseline_view_rejects_non_world_datasets():
+    feats = {schema.STATE: {"dtype": "float32", "shape": [12]}, schema.WRENCH: {"dtype": "float32", "shape": [6]},
+             schema.ACTION: {"dtype": "float32", "shape": [15]}}
+    with pytest.raises(ValueError, match="observation.state"):
+        view_features("world_pose", feats)
+    with pytest.raises(ValueError, match="target"):
+        view_features("bogus", {**feats, schema.STATE: {"dtype": "float32", "shape": [9]}})
+
+
+def test_world_wrench_env_frame_feeds_15d_states():
+    from lerobot.envs.factory import make_env_pre_post_processors
+    from lerobot.envs.utils import preprocess_observation
+
+    from lerobot_equicontact.envs.configs import EquiContactPegInHoleEnvConfig
+    from lerobot_equicontact.envs.pih_env import PegInHoleEnv
+
+    cfg = EquiContactPegInHoleEnvConfig(variant="floating", image_size=32, policy_frame="world_wrench", preset="flat_ood")
+    pre, post = make_env_pre_post_processors(env_cfg=cfg, policy_cfg=None)
+    env = PegInHoleEnv(**{k: v for k, v in cfg.gym_kwargs.items() if k != "max_episode_steps"})
+    try:
+        obs, _ = env.reset(seed=5)
+        batch = {k: (np.stack([v]) if not isinstance(v, dict) else {c: np.stack([im]) for c, im in v.items()}) for k, v in obs.items()}
+        out = pre(preprocess_observation(batch))
+    finally:
+        env.close()
+    state = out[schema.STATE]
+    assert state.shape == (1, 15)
+    np.testing.assert_allclose(state[0, :9].numpy(), obs["agent_pos"], atol=1e-6)
+    np.testing.assert_allclose(state[0, 9:].numpy(), obs["wrench"], atol=1e-5)
+    action = {"action": torch.arange(15, dtype=torch.float32)[None]}
+    assert torch.equal(post(action)["action"], action["action"])  # the policy's world action goes to the env as is
+    with pytest.raises(ValueError, match="policy_frame"):
+        EquiContactPegInHoleEnvConfig(policy_frame="world+wrench")
+
+
+@pytest.mark.slow
+def test_benchmark_command_end_to_end(tmp_path):
+    """Microscopic budget, one row (CompACT, which exercises the world_wrench frame in lerobot-eval)."""
+    from lerobot_equicontact.cli.main import main
+
+    out, results = tmp_path / "bench", tmp_path / "results"
+    rc = main(["benchmark", "--budget", "tiny", "--output-dir", str(out), "--results-dir", str(results),
+               "--rows", "compact:flat_ood", "--eval-episodes", "2", "--force-episodes", "1", "--jobs", "1"])
+    assert rc == 0
+    with open(results / "per_episode.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["row"], r["scenario"], r["seed"]) for r in rows] == [("compact", "flat_ood", "1000"), ("compact", "flat_ood", "1001")]
+    info = json.loads((out / "eval" / "compact__flat_ood" / "eval_info.json").read_text())
+    successes = [bool(s) for t in info["per_task"] for s in t["metrics"]["successes"]]
+    assert [bool(int(r["success"])) for r in rows] == successes
+    report = (results / "results.md").read_text()
+    assert "| CompACT | [World Pose, FT] | [World Pose, Gains] | Flat platform (OOD) |" in report
+    assert f"| {sum(successes)} / 2 | 0 / 10 |" in report
+    assert "lerobot-eval" in report and "--env.policy_frame=world_wrench" in report
+    assert (results / "force_profile.png").stat().st_size > 1000
+    with open(results / "force_profile.csv") as f:
+        prof = list(csv.DictReader(f))
+    assert prof and {r["method"] for r in prof} == {"compact"}
+    # a second call resumes: every stage output exists, nothing is retrained
+    mtime = (out / "train" / "compact" / "checkpoints" / "last" / "pretrained_model" / "model.safetensors").stat().st_mtime
+    assert main(["benchmark", "--budget", "tiny", "--output-dir", str(out), "--results-dir", str(results),
+                 "--rows", "compact:flat_ood", "--eval-episodes", "2", "--force-episodes", "1"]) == 0
+    assert (out / "train" / "compact" / "checkpoints" / "last" / "pretrained_model" / "model.safetensors").stat().st_mtime == mtime
+    with pytest.raises(SystemExit, match="unknown row"):
+        main(["benchmark", "--budget", "tiny", "--output-dir", str(out), "--rows", "nope:flat_ood"])
