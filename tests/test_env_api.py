@@ -326,3 +326,36 @@ def test_expert_is_reproducible_from_the_env_seed():
         expert.reset()
         runs.append(np.stack([expert.act(obs) for _ in range(3)]))
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_ee_frame_policy_loop_through_env_processors():
+    """policy_frame="ee": LeRobot's rollout order (preprocess_observation -> env preprocessor ->
+    policy -> env postprocessor -> env.step) with the expert's actions re-expressed in the EE frame
+    as a stand-in policy; the episode must succeed exactly as in the world frame."""
+    pytest.importorskip("lerobot_equicontact.processors.env_processors")
+    import torch
+    from lerobot.envs.utils import preprocess_observation
+
+    from lerobot_equicontact.envs import ScriptedExpert
+    from lerobot_equicontact.envs.configs import EquiContactPegInHoleEnvConfig
+
+    cfg = EquiContactPegInHoleEnvConfig(variant="floating", cameras=[], policy_frame="ee", episode_length=200)
+    vec = cfg.create_envs(1)["equicontact_pih"][0]
+    pre, post = cfg.get_env_processors()
+    obs, _ = vec.reset(seed=0)
+    env = vec.envs[0].unwrapped
+    expert = ScriptedExpert(env, seed=0)
+    success = False
+    for _ in range(200):
+        o = pre(preprocess_observation(obs))
+        assert o["observation.state"].shape == (1, 12)  # [GCEV, wrench]
+        a = expert.act().astype(np.float64)
+        rel = geo.pose_to_pos_rotvec(geo.se3_inverse(env.ee_pose()) @ geo.pos_rot6d_to_pose(a[:9]))
+        world = post({"action": torch.tensor(np.concatenate([rel, np.log10(a[9:])])[None], dtype=torch.float32)})["action"]
+        np.testing.assert_allclose(world.numpy()[0][:3], a[:3], atol=1e-5)
+        obs, _, term, trunc, info = vec.step(world.numpy())
+        if term[0] or trunc[0]:
+            success = bool(np.asarray(info["final_info"]["is_success"])[0])
+            break
+    vec.close()
+    assert success
