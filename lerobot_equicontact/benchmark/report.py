@@ -106,7 +106,9 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_name: str |
               f"+-{DIFFEDF_LIKE_POSITION_NOISE * 1000:.1f} mm and +-{DIFFEDF_LIKE_ROTATION_NOISE_DEG:.1f} deg "
               "(per-axis RMS = a/sqrt(3) = 10 mm and 10 deg, the middle of the paper's Diff-EDF RMSE range "
               "6-14 mm, 4-16 deg); drawn once per episode by the env's `NoisyGroundTruthReference`.",
-              "* Diff-EDF provider rows: not included (see the notes below).", ""]
+              "* Diff-EDF provider rows (full pipeline): not run by this command; the reference frames above are "
+              "ground truth, exact or perturbed by Diff-EDF-sized noise. The provider's own accuracy on the env's "
+              "scenes is measured in docs/benchmarks.md (\"Reference-frame providers\").", ""]
     lines += ["## Cost", "", f"Machine: {_machine()}.", "",
               "| stage | wall (s) | CPU (s) |", "|---|---:|---:|"]
     tw = tc = 0.0

@@ -65,7 +65,7 @@ TINY_MODEL = {"dim_model": 32, "dim_feedforward": 64, "n_encoder_layers": 1, "n_
 BUDGETS: dict[str, Budget] = {
     "tiny": Budget(2, 2, 2, 1, 32, "floating", TINY_MODEL, episode_length=15, force_episodes=1, eval_batch_size=1,
                    note="smoke test only: the numbers mean nothing"),
-    "small": Budget(30, 800, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
+    "small": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
                     note="the default: about an hour on a 2-core CPU (--jobs 2)"),
     "full": Budget(100, 30000, 16, 20, 128, "arm", PAPER_MODEL, force_episodes=5, eval_batch_size=10,
                    note="for a GPU machine (--device cuda): the 7-DoF arm, paper-size transformer"),
@@ -238,13 +238,12 @@ def run(args: argparse.Namespace) -> int:
     save_timings()
     views = {m: _view(plan, world, METHODS[m].view) for m in methods}
     save_timings()
-    ckpt_list = _parallel(plan, [lambda m=m: _train(plan, METHODS[m], views[m]) for m in methods], save_timings)
-    ckpts = dict(zip(methods, ckpt_list))
+    ckpts, eval_dirs = _train_and_evaluate(plan, methods, views)
     plan.commands += [_format(_train_cmd(plan, METHODS[m], views[m], plan.out / "train" / m)) for m in methods]
+    save_timings()
 
     from ..benchmark.report import EvalResult, write_outputs
 
-    eval_dirs = _parallel(plan, [lambda r=r: _evaluate(plan, r, ckpts[r.method]) for r in plan.rows], save_timings)
     plan.commands += [_format(_eval_cmd(plan, r, ckpts[r.method], plan.out / "eval" / f"{r.key}__{r.scenario}")) for r in plan.rows]
     results = [EvalResult(row=r, episodes=_read_episodes(d), first_seed=plan.eval_seed) for r, d in zip(plan.rows, eval_dirs)]
 
@@ -278,17 +277,20 @@ def run(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------------------- stages
 
-def _parallel(plan: _Plan, tasks: list, after_each) -> list:
-    """Run ``tasks`` (callables) ``plan.jobs`` at a time; results in task order."""
+def _train_and_evaluate(plan: _Plan, methods: list[str], views: dict[str, Path]) -> tuple[dict[str, Path], list[Path]]:
+    """Train every method and evaluate every row, ``plan.jobs`` subprocesses at a time.
+
+    Trainings are queued first; a row's evaluation starts as soon as its method's checkpoint exists
+    (while the other trainings still run), so no core idles waiting for the slowest training.
+    """
     from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(max_workers=plan.jobs) as pool:
-        futures = [pool.submit(t) for t in tasks]
-        out = []
-        for f in futures:
-            out.append(f.result())
-            after_each()
-    return out
+        trains = {m: pool.submit(_train, plan, METHODS[m], views[m]) for m in methods}
+        evals = [pool.submit(lambda r=r: _evaluate(plan, r, trains[r.method].result())) for r in plan.rows]
+        ckpts = {m: f.result() for m, f in trains.items()}
+        eval_dirs = [f.result() for f in evals]
+    return ckpts, eval_dirs
 
 
 def _stage(plan: _Plan, name: str, cmd: list[str] | None, fn=None) -> None:
@@ -309,6 +311,7 @@ def _stage(plan: _Plan, name: str, cmd: list[str] | None, fn=None) -> None:
         s1 = resource.getrusage(resource.RUSAGE_SELF)
         cpu = s1.ru_utime + s1.ru_stime - s0.ru_utime - s0.ru_stime
     plan.timings[name] = {"wall_s": round(time.perf_counter() - t, 1), "cpu_s": round(cpu, 1)}
+    (plan.out / "timings.json").write_text(json.dumps(plan.timings, indent=2))
 
 
 def _collect(plan: _Plan) -> Path:
