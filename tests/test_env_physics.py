@@ -107,3 +107,17 @@ def test_gac_mode_complies_instead_of_safety_stop():
     fz = -out[-1][0]["wrench"][2]  # the board pushes back along -z of the tool
     assert 25.0 < fz < 35.0
     assert abs(info["tip_depth"]) < 0.5e-3  # resting on the surface
+
+
+def test_simulation_divergence_ends_the_episode_instead_of_silently_resetting():
+    """MuJoCo resets a diverged state to qpos0 with only a warning; the env must not report the
+    reset state as a normal step."""
+    env = PegInHoleEnv(variant="arm", cameras=())
+    obs, _ = env.reset(seed=0)
+    hold = np.concatenate([obs["agent_pos"], gains_for(GainMode.HIGH)])
+    env.data.qvel[:] = 1e12  # blow the state up
+    _, _, term, trunc, info = env.step(hold)
+    assert term and not trunc and info["failure_reason"] == "unstable" and not info["is_success"]
+    env.reset(seed=0)  # a fresh episode is clean again
+    _, _, term, _, info = env.step(hold)
+    assert not term and info["failure_reason"] is None

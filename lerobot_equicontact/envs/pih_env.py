@@ -203,6 +203,7 @@ class PegInHoleEnv(gym.Env):
         self._V_adm = np.zeros(6)
         self._steps = 0
         self._success_count = 0
+        self._instabilities = 0
         self._needs_reset = True
 
     # ------------------------------------------------------------------ configuration helpers
@@ -315,6 +316,7 @@ class PegInHoleEnv(gym.Env):
         self._g_adm = self.ee_pose()
         self._V_adm = np.zeros(6)
         self.gac.reset()
+        self._instabilities = self._instability_count()
         self._steps = 0
         self._success_count = 0
         self._needs_reset = False
@@ -414,6 +416,8 @@ class PegInHoleEnv(gym.Env):
             mj.mj_step2(m, d)
         mj.mj_forward(m, d)
         self._steps += 1
+        # MuJoCo silently resets the state when it diverges (bad qpos/qvel/qacc): end the episode
+        unstable = self._instability_count() > self._instabilities
 
         depth, lateral = self._tip_in_hole()
         self._max_depth = max(self._max_depth, depth)
@@ -423,16 +427,24 @@ class PegInHoleEnv(gym.Env):
         limit = self.max_episode_steps
         if self.spec is not None and self.spec.max_episode_steps:
             limit = int(self.spec.max_episode_steps)
-        truncated = (not success) and (not safety) and self._steps >= limit
-        terminated = bool(success or safety)
+        if unstable:
+            success = False
+        truncated = (not success) and (not safety) and (not unstable) and self._steps >= limit
+        terminated = bool(success or safety or unstable)
         reason = None
-        if safety:
+        if unstable:
+            reason = "unstable"
+        elif safety:
             reason = "safety_stop"
         elif truncated:
             reason = "jam" if depth > ENTERED_DEPTH else "timeout"
         if terminated or truncated:
             self._needs_reset = True
         return self._get_obs(), float(success), terminated, bool(truncated), self._info(reason, success, depth, lateral)
+
+    def _instability_count(self) -> int:
+        W = self._mj.mjtWarning
+        return sum(int(self.data.warning[w].number) for w in (W.mjWARN_BADQPOS, W.mjWARN_BADQVEL, W.mjWARN_BADQACC))
 
     def _apply_torques(self, tau: np.ndarray) -> None:
         if self.variant == "arm":
