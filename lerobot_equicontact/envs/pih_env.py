@@ -415,6 +415,8 @@ class PegInHoleEnv(gym.Env):
             self._apply_torques(self.osc.torques(d, g_cmd, twist_w))
             mj.mj_step2(m, d)
         mj.mj_forward(m, d)
+        if self.controller == "stiff":
+            self._g_adm = g_d  # reported as info["commanded_pose"]
         self._steps += 1
         # MuJoCo silently resets the state when it diverges (bad qpos/qvel/qacc): end the episode
         unstable = self._instability_count() > self._instabilities
