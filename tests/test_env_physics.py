@@ -109,9 +109,10 @@ def test_gac_mode_complies_instead_of_safety_stop():
     assert abs(info["tip_depth"]) < 0.5e-3  # resting on the surface
 
 
-def test_simulation_divergence_ends_the_episode_instead_of_silently_resetting():
+def test_simulation_divergence_ends_the_episode_instead_of_silently_resetting(tmp_path, monkeypatch):
     """MuJoCo resets a diverged state to qpos0 with only a warning; the env must not report the
     reset state as a normal step."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to ./MUJOCO_LOG.TXT
     env = PegInHoleEnv(variant="arm", cameras=())
     obs, _ = env.reset(seed=0)
     hold = np.concatenate([obs["agent_pos"], gains_for(GainMode.HIGH)])
