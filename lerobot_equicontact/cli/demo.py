@@ -88,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
             _run([_bin("lerobot-eval"), f"--policy.path={ckpt}", f"--policy.device={args.device}",
                   "--env.type=equicontact_pih", f"--env.preset={scenario}", "--env.policy_frame=ee",
                   f"--env.variant={args.variant}", f"--env.image_size={args.image_size}",
-                  f"--env.reference={args.reference}", f"--eval.n_episodes={args.eval_episodes}",
+                  f"--env.reference={args.reference}", "--env.clip_actions=true",
+                  f"--eval.n_episodes={args.eval_episodes}",
                   f"--eval.batch_size={min(2, args.eval_episodes)}", f"--seed={args.seed + 1000}",
                   f"--output_dir={eval_dir}"])
         results[scenario] = _read_success(eval_dir)

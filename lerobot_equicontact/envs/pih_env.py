@@ -328,7 +328,7 @@ class PegInHoleEnv(gym.Env):
         scene = SceneObservation(true_pose=self.platform_pose.copy(), nominal_pose=self.platform_pose.copy(),
                                  grasp_points=self.grasp_points())
         if self.reference_provider.needs_point_cloud:
-            scene.points, scene.colors = self.point_cloud(segment=False)
+            scene.points, scene.colors = self.point_cloud(segment=True)
         self.reference_pose = np.asarray(self.reference_provider.estimate(scene).pose, dtype=np.float64)
         return self._get_obs(), self._info(None)
 
