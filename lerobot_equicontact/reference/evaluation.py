@@ -15,8 +15,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.spatial.transform import Rotation
-
 from lerobot_equicontact import geometry as geo
 
 from .base import ReferenceProvider, SceneObservation
@@ -27,7 +25,7 @@ COLUMNS = ("e_T,x", "e_T,y", "e_T,z", "e_R,x", "e_R,y", "e_R,z")
 def pose_errors(est: np.ndarray, true: np.ndarray) -> np.ndarray:
     """``(6,)``: world translation error (mm) and Euler-xyz angles (deg) of ``R_true^T R_est``."""
     e_t = (est[:3, 3] - true[:3, 3]) * 1000.0
-    e_r = Rotation.from_matrix(true[:3, :3].T @ est[:3, :3]).as_euler("xyz", degrees=True)
+    e_r = np.degrees(geo.matrix_to_euler_xyz(true[:3, :3].T @ est[:3, :3]))
     return np.r_[e_t, e_r]
 
 
