@@ -40,8 +40,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--variant", choices=["floating", "arm"], default="floating",
                    help="floating gripper (fast, default) or the 7-DoF torque-controlled arm")
     p.add_argument("--image-size", type=int, default=64, help="wrist-camera resolution (square)")
-    p.add_argument("--reference", choices=["ground_truth", "noisy"], default="noisy",
-                   help="reference frame at evaluation: exact, or perturbed like Diff-EDF's errors")
+    p.add_argument("--reference", choices=["ground_truth", "noisy"], default="ground_truth",
+                   help="reference frame at evaluation: exact (default), or perturbed by the env's noisy "
+                        "provider (uniform, --eval-reference-noise)")
+    p.add_argument("--eval-reference-noise", type=float, nargs=2, default=(0.005, 2.0), metavar=("M", "DEG"),
+                   help="with --reference=noisy: uniform per-axis noise of the reference frame (metres, degrees)")
+    p.add_argument("--train-reference-noise", type=float, nargs=2, default=(0.005, 2.0), metavar=("M", "DEG"),
+                   help="reference-noise augmentation at training (the paper: 0.02 m, 8 deg). Large noise "
+                        "makes the policy rely on vision for the last millimetres and degrees, which a small "
+                        "CPU budget does not train; see docs/results.md")
     p.add_argument("--device", default="cpu", help="torch device for training and evaluation")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--force", action="store_true", help="redo stages whose outputs exist")
@@ -76,6 +83,8 @@ def run(args: argparse.Namespace) -> int:
               "--policy.n_decoder_layers=1", "--policy.n_vae_encoder_layers=2",
               "--policy.chunk_size=30", "--policy.n_action_steps=1", "--policy.optimizer_lr=3e-4",
               "--policy.optimizer_lr_backbone=3e-5",
+              f"--policy.reference_noise_position={args.train_reference_noise[0]}",
+              f"--policy.reference_noise_rotation_deg={args.train_reference_noise[1]}",
               f"--steps={args.train_steps}", f"--batch_size={args.batch_size}", "--num_workers=0",
               f"--save_freq={args.train_steps}", f"--log_freq={max(1, args.train_steps // 10)}",
               f"--seed={args.seed}", f"--output_dir={train_dir}", "--wandb.enable=false"])
@@ -89,6 +98,8 @@ def run(args: argparse.Namespace) -> int:
                   "--env.type=equicontact_pih", f"--env.preset={scenario}", "--env.policy_frame=ee",
                   f"--env.variant={args.variant}", f"--env.image_size={args.image_size}",
                   f"--env.reference={args.reference}", "--env.clip_actions=true",
+                  f"--env.reference_position_noise={args.eval_reference_noise[0]}",
+                  f"--env.reference_rotation_noise_deg={args.eval_reference_noise[1]}",
                   f"--eval.n_episodes={args.eval_episodes}",
                   f"--eval.batch_size={min(2, args.eval_episodes)}", f"--seed={args.seed + 1000}",
                   f"--output_dir={eval_dir}"])
