@@ -43,7 +43,8 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
     image_size: int = 128
     cameras: list[str] = field(default_factory=lambda: list(schema.WRIST_CAMERAS))
     preset: str = "flat_in_dist"
-    reference: str = "ground_truth"  # "ground_truth" | "noisy"
+    # "ground_truth" | "noisy" | "registration" | "diffedf:<checkpoint dir or hub id>" (point clouds)
+    reference: str = "ground_truth"
     reference_position_noise: float = 0.02
     reference_rotation_noise_deg: float = 8.0
     peg_shape: str = "square"

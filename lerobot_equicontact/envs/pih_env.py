@@ -216,7 +216,25 @@ class PegInHoleEnv(gym.Env):
             return GroundTruthReference()
         if reference == "noisy":
             return NoisyGroundTruthReference(position_noise=noise[0], rotation_noise_deg=noise[1])
-        raise ValueError(f"reference: expected 'ground_truth', 'noisy' or a ReferenceProvider, got {reference!r}.")
+        # Point-cloud estimators from the external depth cameras (the paper's Algorithm 1).
+        if reference == "registration":
+            from ..reference import RegistrationReference
+
+            return RegistrationReference()
+        if isinstance(reference, str) and reference.startswith("diffedf"):
+            _, _, checkpoint = reference.partition(":")
+            if not checkpoint:
+                raise ValueError(
+                    "reference='diffedf:<checkpoint>': name a Diff-EDF checkpoint directory or Hub repo id "
+                    "(train one with `lerobot-equicontact train-edf --output-dir DIR`)."
+                )
+            from ..reference import DiffEDFReference
+
+            return DiffEDFReference.from_pretrained(checkpoint)
+        raise ValueError(
+            "reference: expected 'ground_truth', 'noisy', 'registration', 'diffedf:<checkpoint>' or a "
+            f"ReferenceProvider, got {reference!r}."
+        )
 
     def _check_gains(self, gains, name="action gains") -> np.ndarray:
         g = np.asarray(gains, dtype=np.float64)
