@@ -91,7 +91,8 @@ def _record_cmd(root, replay, episodes, episode_time_s):
 
 def _env(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    env.update(HF_HUB_OFFLINE="1", MUJOCO_GL="egl", HF_LEROBOT_HOME=str(tmp_path / "home"), OMP_NUM_THREADS="1")
+    env.update(HF_HUB_OFFLINE="1", MUJOCO_GL="egl", HF_LEROBOT_HOME=str(tmp_path / "home"), OMP_NUM_THREADS="1",
+               PYTHONUNBUFFERED="1")  # log lines arrive when printed: the interrupt test waits on one
     return env
 
 
@@ -166,6 +167,7 @@ def test_interrupted_recording_keeps_saved_episodes_loadable(tmp_path):
             log.append(line)
             if "Recording episode 1" in line:
                 time.sleep(0.7)
+                assert proc.poll() is None, "lerobot-record ended before it could be interrupted"
                 proc.send_signal(signal.SIGINT)  # Ctrl+C mid-episode
                 break
         rest, _ = proc.communicate(timeout=120)
