@@ -2,9 +2,10 @@
 
 1. collect scripted-expert demonstrations on the fixed flat platform (world frame);
 2. convert them to the end-effector frame (GCEV + wrench in, relative pose + log10 gains out);
-3. train a small G-CompACT with ``lerobot-train`` (reference-noise augmentation on);
+3. train a small G-CompACT with ``lerobot-train`` (reference-noise augmentation off by default on
+   this CPU budget, ``--train-reference-noise`` turns it on);
 4. evaluate it with ``lerobot-eval`` on the training platform and on platform poses never seen
-   (reference frames perturbed like the paper's Diff-EDF errors);
+   (exact reference frames by default, ``--reference noisy`` perturbs them);
 5. print the success table and keep the evaluation videos.
 
 Every stage is the same command a user would type (printed before it runs), so the demo doubles as
@@ -45,10 +46,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "provider (uniform, --eval-reference-noise)")
     p.add_argument("--eval-reference-noise", type=float, nargs=2, default=(0.005, 2.0), metavar=("M", "DEG"),
                    help="with --reference=noisy: uniform per-axis noise of the reference frame (metres, degrees)")
-    p.add_argument("--train-reference-noise", type=float, nargs=2, default=(0.005, 2.0), metavar=("M", "DEG"),
-                   help="reference-noise augmentation at training (the paper: 0.02 m, 8 deg). Large noise "
-                        "makes the policy rely on vision for the last millimetres and degrees, which a small "
-                        "CPU budget does not train; see docs/results.md")
+    p.add_argument("--train-reference-noise", type=float, nargs=2, default=(0.0, 0.0), metavar=("M", "DEG"),
+                   help="reference-noise augmentation at training (the paper: 0.02 m, 8 deg; 0 0 = off, the "
+                        "default here). The noise makes the policy rely on vision for the last millimetres, which "
+                        "this CPU budget does not train: measured 0/20 with the paper's noise, see docs/results.md")
     p.add_argument("--device", default="cpu", help="torch device for training and evaluation")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--force", action="store_true", help="redo stages whose outputs exist")
@@ -83,8 +84,9 @@ def run(args: argparse.Namespace) -> int:
               "--policy.n_decoder_layers=1", "--policy.n_vae_encoder_layers=2",
               "--policy.chunk_size=30", "--policy.n_action_steps=1", "--policy.optimizer_lr=3e-4",
               "--policy.optimizer_lr_backbone=3e-5",
-              f"--policy.reference_noise_position={args.train_reference_noise[0]}",
-              f"--policy.reference_noise_rotation_deg={args.train_reference_noise[1]}",
+              *(["--policy.reference_noise=false"] if not any(args.train_reference_noise) else
+                [f"--policy.reference_noise_position={args.train_reference_noise[0]}",
+                 f"--policy.reference_noise_rotation_deg={args.train_reference_noise[1]}"]),
               f"--steps={args.train_steps}", f"--batch_size={args.batch_size}", "--num_workers=0",
               f"--save_freq={args.train_steps}", f"--log_freq={max(1, args.train_steps // 10)}",
               f"--seed={args.seed}", f"--output_dir={train_dir}", "--wandb.enable=false"])
