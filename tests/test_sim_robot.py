@@ -158,13 +158,13 @@ def test_lerobot_record_cli_on_sim_robot_gives_schema_dataset(tmp_path):
 def test_interrupted_recording_keeps_saved_episodes_loadable(tmp_path):
     if not LEROBOT_RECORD.exists():
         pytest.skip("lerobot-record script not installed next to the interpreter")
-    if os.getloadavg()[0] > 1.5 * (os.cpu_count() or 1):
-        # Seen twice with other jobs saturating the CPU: lerobot-record recorded all 3 episodes
-        # despite the Ctrl+C (cause not found). The test runs wherever the machine is not overloaded.
-        pytest.skip(f"machine overloaded (load {os.getloadavg()[0]:.1f}): the Ctrl+C timing is unreliable")
     root = tmp_path / "rec"
     cmd = _record_cmd(root, replay_file(tmp_path / "r.jsonl", n_ticks=300), episodes=3, episode_time_s=2)
-    proc = subprocess.Popen(cmd, env=_env(tmp_path), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    # A shell that starts the test suite in the background (`cmd &`) ignores SIGINT, and children
+    # inherit that: Python then installs no KeyboardInterrupt handler and Ctrl+C does nothing.
+    # Give the recorder the default disposition, as a terminal would.
+    proc = subprocess.Popen(cmd, env=_env(tmp_path), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     log = []
     try:
         for line in proc.stdout:  # wait until the second episode is being recorded
@@ -187,9 +187,8 @@ def test_interrupted_recording_keeps_saved_episodes_loadable(tmp_path):
     from lerobot.datasets import LeRobotDataset
 
     ds = LeRobotDataset("local/teleop_test", root=root)
-    # the finished episode(s) stay; the interrupted one is dropped (under heavy machine load the
-    # Ctrl+C can land after episode 1 was saved, hence 1 or 2 — never the 3 that were asked for)
-    assert ds.num_episodes in (1, 2), f"{ds.num_episodes} episodes: the interrupt did not stop the recording"
+    # the finished episode stays; the interrupted one is dropped
+    assert ds.num_episodes == 1, f"{ds.num_episodes} episodes: the interrupt did not stop the recording as expected"
     info = json.loads((root / "meta" / "info.json").read_text())
     assert info["total_episodes"] == 1 and info["total_frames"] == ds.num_frames
     ds[ds.num_frames - 1]  # last frame decodes (data + video)
