@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from . import schema
+from .convert import _copy_static_files
 
 TARGETS = ("world_pose", "world_pose_wrench")
 
@@ -92,16 +93,8 @@ def make_baseline_view(
     out_root.parent.mkdir(parents=True, exist_ok=True)
     tmp = out_root.parent / f".{out_root.name}.partial-{uuid.uuid4().hex[:8]}"
 
-    def ignore(directory: str, names: list[str]) -> list[str]:
-        d = Path(directory)
-        if d == src_root:
-            return [n for n in names if n in ("data", ".cache")]
-        if d == src_root / "meta":
-            return [n for n in names if n in ("stats.json", "info.json")]
-        return []
-
     try:
-        shutil.copytree(src_root, tmp, ignore=ignore)
+        _copy_static_files(src_root, tmp)  # videos byte for byte, tasks, episodes (the converter's copy)
         episode_stats: dict[int, dict] = {}
         data_files = sorted((src_root / "data").glob("*/*.parquet"))
         if not data_files:
