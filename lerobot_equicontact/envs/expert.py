@@ -117,12 +117,7 @@ class ScriptedExpert:
                 z = min(self._cmd[2, 3] + DESCENT_SPEED * self.dt, CONTACT_PUSH)
                 self._cmd = geo.make_pose(np.eye(3), np.array([xy[0], xy[1], z]))
                 gains = gains_for(GainMode.CONTACT)
-        if self.phase == "recover":  # jammed: back off a little with stiff (HIGH) gains to straighten
-            self._cmd = geo.make_pose(np.eye(3), np.array([0.0, 0.0, max(self._jam_depth - JAM_BACKOFF, 0.001)]))
-            gains = gains_for(GainMode.HIGH)
-            if self._t_phase > JAM_RECOVER_S:
-                self.phase, self._t_phase, self._t_stuck = "insert", 0.0, 0.0
-        if self.phase == "insert":
+        if self.phase == "insert":  # jam detection first, so that a jam is handled on this tick
             if depth > self._best_depth + 0.0005:
                 self._best_depth, self._t_stuck = depth, 0.0
             else:
@@ -130,6 +125,11 @@ class ScriptedExpert:
             if self._t_stuck > JAM_TIMEOUT_S and depth < 0.8 * sc.HOLE_DEPTH:
                 self.phase, self._t_phase, self._jam_depth = "recover", 0.0, depth
                 self._best_depth = -np.inf
+        if self.phase == "recover":  # jammed: back off a little with stiff (HIGH) gains to straighten
+            self._cmd = geo.make_pose(np.eye(3), np.array([0.0, 0.0, max(self._jam_depth - JAM_BACKOFF, 0.001)]))
+            gains = gains_for(GainMode.HIGH)
+            if self._t_phase > JAM_RECOVER_S:
+                self.phase, self._t_phase, self._t_stuck = "insert", 0.0, 0.0
         if self.phase == "insert":
             goal = geo.make_pose(np.eye(3), np.array([0.0, 0.0, sc.HOLE_DEPTH + INSERT_PUSH]))
             start = self._cmd.copy()
