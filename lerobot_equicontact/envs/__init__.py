@@ -2,7 +2,7 @@
 
 Importing this package is light (MuJoCo loads when an env is built)::
 
-    from lerobot_equicontact.envs import PegInHoleEnv, PRESETS, ScriptedExpert
+    from lerobot_equicontact.envs import PegInHoleEnv, PRESETS, ScriptedExpert, ScriptedPickExpert
 """
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ from .presets import PRESETS, Preset, sample_platform_pose, sample_start_pose
 
 GYM_ID = "lerobot_equicontact/PegInHole-v0"
 
-__all__ = ["GYM_ID", "PRESETS", "PegInHoleEnv", "Preset", "ScriptedExpert", "sample_platform_pose", "sample_start_pose"]
+__all__ = ["GYM_ID", "PRESETS", "PegInHoleEnv", "Preset", "ScriptedExpert", "ScriptedPickExpert", "sample_platform_pose",
+           "sample_start_pose"]
 
 
 def __getattr__(name: str):
@@ -23,4 +24,8 @@ def __getattr__(name: str):
         from .expert import ScriptedExpert
 
         return ScriptedExpert
+    if name == "ScriptedPickExpert":
+        from .pick_expert import ScriptedPickExpert
+
+        return ScriptedPickExpert
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

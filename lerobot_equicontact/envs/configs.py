@@ -16,6 +16,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from ..datasets import schema
 
 GYM_ID = "lerobot_equicontact/PegInHole-v0"
+GRIPPER_OBS = "observation.gripper"  # finger opening (m), task="pick"
 
 if GYM_ID not in gym.registry:
     gym.register(id=GYM_ID, entry_point="lerobot_equicontact.envs.pih_env:PegInHoleEnv", max_episode_steps=300)
@@ -32,9 +33,15 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
     ``"ee"`` adds the env processors that convert observations to ``[GCEV, wrench]`` and the
     policy's end-effector-frame actions back to world actions
     (``lerobot_equicontact.processors.env_processors.make_equicontact_env_processors``).
+
+    ``task``: ``"insert"`` (the peg held in the hand, action 15) or ``"pick"`` (free peg, action
+    16 = the 15 world-frame numbers + gripper command in [0, 1], observation adds ``gripper``,
+    the finger opening, as ``observation.gripper``; ``policy_frame="world"`` only). LeRobot
+    builds its gym id from ``task``; this config always uses ``lerobot_equicontact/PegInHole-v0``
+    and passes ``task`` to the env (the legacy value ``"PegInHole-v0"`` means ``"insert"``).
     """
 
-    task: str | None = "PegInHole-v0"
+    task: str | None = "insert"
     fps: int = schema.FPS
     episode_length: int = 300
     variant: str = "arm"  # "arm" | "floating"
@@ -58,6 +65,15 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
     features_map: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
+        if self.task in (None, "PegInHole-v0"):
+            self.task = "insert"
+        if self.task not in ("insert", "pick"):
+            raise ValueError(f"task: expected 'insert' or 'pick', got {self.task!r}.")
+        if self.task == "pick" and self.policy_frame != "world":
+            raise ValueError(
+                f"policy_frame={self.policy_frame!r} with task='pick': only 'world' is implemented for the pick task "
+                "(the end-effector-frame env processors handle 12-number actions without a gripper command)."
+            )
         if self.policy_frame not in ("world", "world_wrench", "ee"):
             raise ValueError(f"policy_frame: expected 'world', 'world_wrench' or 'ee', got {self.policy_frame!r}.")
         if self.action_type not in ("pose_gains", "pose"):
@@ -70,6 +86,8 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
             if self.action_type != "pose_gains":
                 raise ValueError("policy_frame='ee' needs action_type='pose_gains' (the policy outputs gains).")
             action_dim = schema.EE_ACTION_DIM
+        if self.task == "pick":
+            action_dim += 1  # + gripper command (GRIPPER_KEY, last column)
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(action_dim,)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(schema.WORLD_POSE_DIM,)),
@@ -82,6 +100,9 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
             "wrench": schema.WRENCH,
             "reference_pose": schema.REFERENCE_POSE,
         }
+        if self.task == "pick":
+            self.features["gripper"] = PolicyFeature(type=FeatureType.STATE, shape=(1,))
+            self.features_map["gripper"] = GRIPPER_OBS
         for cam in self.cameras:
             self.features[f"pixels/{cam}"] = PolicyFeature(type=FeatureType.VISUAL, shape=(self.image_size, self.image_size, 3))
             self.features_map[f"pixels/{cam}"] = schema.image_key(cam)
@@ -89,6 +110,10 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
     @property
     def package_name(self) -> str:
         return "lerobot_equicontact"
+
+    @property
+    def gym_id(self) -> str:
+        return GYM_ID  # ``task`` selects insert/pick inside the one registered env
 
     @property
     def gym_kwargs(self) -> dict:
@@ -108,6 +133,7 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
             "render_mode": self.render_mode,
             "wrench_noise_std": self.wrench_noise_std,
             "clip_actions": self.clip_actions,
+            "task": self.task,
             "max_episode_steps": self.episode_length,  # consumed by gym.make (TimeLimit); the env reads spec
         }
 

@@ -19,14 +19,17 @@ def solve_ik(mujoco, model, data, site_id, g_target, seeds, q_min, q_max, iters=
     """Return ``(q, info)``; ``q`` is None when no seed converges to a non-singular solution.
 
     ``data`` is a scratch ``MjData`` (its state is overwritten). ``info`` has the best residuals.
+    The arm's joints are the model's first ``len(q_min)`` qpos/dof entries (other entries, such as
+    the pick task's fingers and free peg, keep their values).
     """
+    na = len(q_min)
     lo, hi = q_min + JOINT_MARGIN, q_max - JOINT_MARGIN
     jac = np.zeros((6, model.nv))
     best = {"pos_err": np.inf, "rot_err": np.inf, "sigma_min": 0.0}
     for seed in seeds:
         q = np.clip(np.asarray(seed, dtype=np.float64), lo, hi)
         for _ in range(iters):
-            data.qpos[:] = q
+            data.qpos[:na] = q
             mujoco.mj_kinematics(model, data)
             mujoco.mj_comPos(model, data)
             R = data.site_xmat[site_id].reshape(3, 3)
@@ -37,12 +40,13 @@ def solve_ik(mujoco, model, data, site_id, g_target, seeds, q_min, q_max, iters=
             pe, re = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
             if pe < tol[0] and re < tol[1]:
                 break
-            step = jac.T @ np.linalg.solve(jac @ jac.T + damping**2 * np.eye(6), e)
+            Ja = jac[:, :na]
+            step = Ja.T @ np.linalg.solve(Ja @ Ja.T + damping**2 * np.eye(6), e)
             n = np.linalg.norm(step)
             if n > 0.3:
                 step *= 0.3 / n
             q = np.clip(q + step, lo, hi)
-        sigma = float(np.linalg.svd(jac, compute_uv=False)[-1])
+        sigma = float(np.linalg.svd(jac[:, :na], compute_uv=False)[-1])
         if pe < best["pos_err"]:
             best = {"pos_err": pe, "rot_err": re, "sigma_min": sigma}
         if pe < tol[0] * 4 and re < tol[1] * 4 and sigma > MIN_SINGULAR_VALUE:

@@ -50,7 +50,11 @@ class OSCGains:
 class OperationalSpaceController:
     """Torques (``nv``) that make the TCP site track a world pose and twist."""
 
-    def __init__(self, mujoco, model, site: str, gains: OSCGains | None = None, posture: bool = True):
+    def __init__(self, mujoco, model, site: str, gains: OSCGains | None = None, posture: bool = True,
+                 dofs=None, qpos_index=None):
+        """``dofs`` / ``qpos_index``: the robot's own dof and qpos indices when the model has other
+        degrees of freedom (actuated fingers, a free object, as in the pick task); the torques are
+        then ``len(dofs)`` long and computed from the robot's block of ``M`` only. ``None``: all."""
         self.mj = mujoco
         self.model = model
         self.site_id = model.site(site).id
@@ -67,6 +71,11 @@ class OperationalSpaceController:
         self._kp = np.array([g.kp_pos] * 3 + [g.kp_rot] * 3)
         self._kd = 2.0 * g.damping_ratio * np.sqrt(self._kp)
         self._kd_null = 2.0 * g.damping_ratio_null * np.sqrt(g.kp_null)
+        self.dofs = None if dofs is None else np.asarray(dofs, dtype=np.int64)
+        self.qpos_index = None if qpos_index is None else np.asarray(qpos_index, dtype=np.int64)
+        if self.dofs is not None:
+            self.q0 = np.zeros(len(self.qpos_index) if self.qpos_index is not None else model.nq)
+            self._eye_r = np.eye(len(self.dofs))
 
     def site_pose(self, data) -> np.ndarray:
         g = np.eye(4)
@@ -80,6 +89,8 @@ class OperationalSpaceController:
         return self._jac @ data.qvel
 
     def torques(self, data, g_target: np.ndarray, twist_ff_world: np.ndarray | None = None) -> np.ndarray:
+        if self.dofs is not None:
+            return self._torques_subset(data, g_target, twist_ff_world)
         mj, m = self.mj, self.model
         J, M = self._jac, self._M
         mj.mj_jacSite(m, data, J[:3], J[3:], self.site_id)
@@ -109,6 +120,38 @@ class OperationalSpaceController:
             dq = self.q0 - data.qpos
             a_null = self.gains.kp_null * dq - self._kd_null * data.qvel
             NT = self._eye - J.T @ Lam @ MinvJt.T
+            tau = tau + NT @ (M @ a_null)
+        return tau
+
+    def _torques_subset(self, data, g_target, twist_ff_world):
+        """:meth:`torques` restricted to the robot's dofs (same law on the robot's block of M)."""
+        mj, m, idx = self.mj, self.model, self.dofs
+        mj.mj_jacSite(m, data, self._jac[:3], self._jac[3:], self.site_id)
+        full_inertia(mj, m, data, self._M)
+        J, M = self._jac[:, idx], self._M[np.ix_(idx, idx)]
+        R = data.site_xmat[self.site_id].reshape(3, 3)
+        p = data.site_xpos[self.site_id]
+        with geo.checks_disabled():
+            e_r = geo.so3_log(g_target[:3, :3] @ R.T)
+        e = np.concatenate([g_target[:3, 3] - p, e_r])
+        qvel = data.qvel[idx]
+        v = J @ qvel
+        v_err = -v if twist_ff_world is None else twist_ff_world - v
+        MinvJt = np.linalg.solve(M, J.T)
+        Lam_inv = J @ MinvJt
+        try:
+            Lam = np.linalg.inv(Lam_inv)
+            if not np.isfinite(Lam).all() or np.abs(Lam).max() > 1e6:
+                raise np.linalg.LinAlgError
+        except np.linalg.LinAlgError:
+            Lam = np.linalg.pinv(Lam_inv, rcond=1e-4)
+        mj.mj_jacDot(m, data, self._jacdot[:3], self._jacdot[3:], data.site_xpos[self.site_id], self._body_id)
+        F = Lam @ (self._kp * e + self._kd * v_err - self._jacdot[:, idx] @ qvel)
+        tau = J.T @ F + data.qfrc_bias[idx] - data.qfrc_passive[idx]
+        if self.posture:
+            dq = self.q0 - data.qpos[self.qpos_index]
+            a_null = self.gains.kp_null * dq - self._kd_null * qvel
+            NT = self._eye_r - J.T @ Lam @ MinvJt.T
             tau = tau + NT @ (M @ a_null)
         return tau
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from .. import geometry as geo
 from ..control import GACParams, GainMode, GeometricAdmittanceController, gains_for
-from ..prompts import PIH_PLACE_PROMPTS
+from ..prompts import PIH_PICK_PROMPTS, PIH_PLACE_PROMPTS
 from ..reference.base import ReferenceProvider, SceneObservation
 from . import scene as sc
 from .presets import PRESETS, sample_platform_pose, sample_start_pose
@@ -72,6 +72,11 @@ class PegInHoleEnv(gym.Env):
     Observations: ``agent_pos`` (9, world TCP pose ``[p, rot6d]``), ``wrench`` (6, TCP frame,
     gravity-compensated ``[f; m]``), ``reference_pose`` (9, provider's hole frame), and
     ``pixels`` ``{camera: (H, W, 3) uint8}`` when cameras are enabled.
+
+    ``task="pick"`` (:mod:`.pick`): a free peg stands on the board, the fingers are actuated, the
+    action gets a 16th number (gripper command in [0, 1]), ``reference_pose`` is the peg's grasp
+    frame, the observation adds ``gripper`` (1, finger opening in m) and success is lifting the
+    held peg 5 cm above the board.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_FPS}
@@ -98,6 +103,7 @@ class PegInHoleEnv(gym.Env):
         safety_force_limit: float = 30.0,
         gac_params: GACParams | None = None,
         reference_noise: tuple[float, float] = (0.02, 8.0),
+        task: str = "insert",
     ):
         os.environ.setdefault("MUJOCO_GL", "egl")
         import mujoco
@@ -109,6 +115,8 @@ class PegInHoleEnv(gym.Env):
             raise ValueError(f"controller: expected 'gac' or 'stiff', got {controller!r}.")
         if action_type not in ("pose_gains", "pose"):
             raise ValueError(f"action_type: expected 'pose_gains' (15) or 'pose' (9), got {action_type!r}.")
+        if task not in ("insert", "pick"):
+            raise ValueError(f"task: expected 'insert' (peg held in the hand) or 'pick' (free peg, gripper command), got {task!r}.")
         if preset not in PRESETS:
             raise ValueError(f"preset: unknown {preset!r}; choose one of {sorted(PRESETS)}.")
         cameras = tuple(cameras)
@@ -136,18 +144,28 @@ class PegInHoleEnv(gym.Env):
             raise ValueError(f"wrench_noise_std: expected a finite value >= 0, got {wrench_noise_std!r}.")
         self.clip_actions = bool(clip_actions)
         self.safety_force_limit = float(safety_force_limit)
-        self.task_description = PIH_PLACE_PROMPTS[0]
-        self.task = "peg_in_hole"
+        self.task_description = PIH_PLACE_PROMPTS[0] if task == "insert" else PIH_PICK_PROMPTS[0]
+        self.task = "peg_in_hole" if task == "insert" else "peg_pick"
+        self.pih_task = task
 
         self.spec_scene = sc.SceneSpec(variant=variant, peg_shape=peg_shape, clearance=self.clearance,
-                                       distractors=bool(distractors), offscreen_size=max(640, self.render_size, self.image_size))
+                                       distractors=bool(distractors), offscreen_size=max(640, self.render_size, self.image_size),
+                                       task=task)
         self.model = mujoco.MjModel.from_xml_string(sc.build_mjcf(self.spec_scene))
         self.data = mujoco.MjData(self.model)
         self._scratch = mujoco.MjData(self.model)
 
         from .inner_control import OperationalSpaceController, WristForceTorque
 
-        self.osc = OperationalSpaceController(mujoco, self.model, "tcp", posture=(variant == "arm"))
+        self.pick = None
+        if task == "pick":
+            from .pick import PickState
+
+            self.pick = PickState(self.model)
+            self.osc = OperationalSpaceController(mujoco, self.model, "tcp", posture=(variant == "arm"),
+                                                  dofs=self.pick.robot_dofs, qpos_index=self.pick.robot_qpos)
+        else:
+            self.osc = OperationalSpaceController(mujoco, self.model, "tcp", posture=(variant == "arm"))
         self.ft = WristForceTorque(mujoco, self.model)
         self.gac_params = gac_params or SIM_GAC_PARAMS
         self.gac = GeometricAdmittanceController(self.gac_params, validate=False)
@@ -180,15 +198,19 @@ class PegInHoleEnv(gym.Env):
         pose_low = np.concatenate([WORKSPACE_LOW, -np.ones(6)]).astype(np.float32)
         pose_high = np.concatenate([WORKSPACE_HIGH, np.ones(6)]).astype(np.float32)
         if action_type == "pose_gains":
-            self.action_space = gym.spaces.Box(np.concatenate([pose_low, self.gain_low]).astype(np.float32),
-                                               np.concatenate([pose_high, self.gain_high]).astype(np.float32), dtype=np.float32)
+            act_low, act_high = np.concatenate([pose_low, self.gain_low]), np.concatenate([pose_high, self.gain_high])
         else:
-            self.action_space = gym.spaces.Box(pose_low, pose_high, dtype=np.float32)
+            act_low, act_high = pose_low, pose_high
+        if self.pick is not None:  # + gripper command in [0, 1]
+            act_low, act_high = np.append(act_low, 0.0), np.append(act_high, 1.0)
+        self.action_space = gym.spaces.Box(act_low.astype(np.float32), act_high.astype(np.float32), dtype=np.float32)
         obs = {
             "agent_pos": gym.spaces.Box(-np.inf, np.inf, (9,), np.float32),
             "wrench": gym.spaces.Box(-np.inf, np.inf, (6,), np.float32),
             "reference_pose": gym.spaces.Box(-np.inf, np.inf, (9,), np.float32),
         }
+        if self.pick is not None:
+            obs["gripper"] = gym.spaces.Box(-np.inf, np.inf, (1,), np.float32)
         if cameras:
             obs["pixels"] = gym.spaces.Dict({
                 c: gym.spaces.Box(0, 255, (self.image_size, self.image_size, 3), np.uint8) for c in cameras
@@ -205,6 +227,8 @@ class PegInHoleEnv(gym.Env):
         self._success_count = 0
         self._instabilities = 0
         self._needs_reset = True
+        self._gripper_cmd = 0.0
+        self.peg_start_pose = np.eye(4)
 
     # ------------------------------------------------------------------ configuration helpers
     def _make_reference(self, reference, noise) -> ReferenceProvider:
@@ -253,9 +277,27 @@ class PegInHoleEnv(gym.Env):
         return g
 
     def parse_action(self, action) -> tuple[np.ndarray, np.ndarray]:
-        """Validate an action and return ``(g_d (4x4), gains (6,))``; raises ``ValueError``."""
+        """Validate an action and return ``(g_d (4x4), gains (6,))``; raises ``ValueError``.
+        (``task="pick"``: the gripper command is validated too; :meth:`parse_pick_action` returns it.)"""
+        return self.parse_pick_action(action)[:2]
+
+    def parse_pick_action(self, action) -> tuple[np.ndarray, np.ndarray, float | None]:
+        """``(g_d, gains, gripper command)``; the command is ``None`` for ``task="insert"``."""
         a = np.array(action, dtype=np.float64)  # a copy: never modify the caller's array
         n = 15 if self.action_type == "pose_gains" else 9
+        grip = None
+        if self.pick is not None:
+            from .pick import check_gripper_command
+
+            if a.shape != (n + 1,):
+                layout = "[p(3), rot6d(6), gains(6), gripper(1)]" if n == 15 else "[p(3), rot6d(6), gripper(1)]"
+                raise ValueError(f"action: expected shape ({n + 1},) = {layout} for task='pick', "
+                                 f"action_type={self.action_type!r}, got {a.shape}.")
+            g = a[-1]
+            if self.clip_actions and np.isfinite(g):
+                g = float(np.clip(g, 0.0, 1.0))
+            grip = check_gripper_command(g, f"action[{n}] (gripper command)")
+            a = a[:n]
         if a.shape != (n,):
             layout = "[p(3), rot6d(6), gains(6)]" if n == 15 else "[p(3), rot6d(6)]"
             raise ValueError(f"action: expected shape ({n},) = {layout} for action_type={self.action_type!r}, got {a.shape}.")
@@ -276,7 +318,7 @@ class PegInHoleEnv(gym.Env):
         with geo.checks_disabled():
             g_d = geo.make_pose(geo.rot6d_to_matrix(a[3:9]), p)
         gains = self._check_gains(a[9:]) if n == 15 else self.fixed_gains
-        return g_d, gains
+        return g_d, gains, grip
 
     # ------------------------------------------------------------------ state access
     def ee_pose(self) -> np.ndarray:
@@ -295,9 +337,10 @@ class PegInHoleEnv(gym.Env):
         super().reset(seed=seed)
         options = dict(options or {})
         # keys starting with "lerobot_" are LeRobot's own markers (e.g. "lerobot_new_rollout")
-        unknown = {k for k in options if not str(k).startswith("lerobot_")} - {"preset", "platform_pose", "start_pose"}
+        allowed = {"preset", "platform_pose", "start_pose"} | ({"peg_pose"} if self.pick is not None else set())
+        unknown = {k for k in options if not str(k).startswith("lerobot_")} - allowed
         if unknown:
-            raise ValueError(f"reset options: unknown keys {sorted(unknown)}; use 'preset', 'platform_pose', 'start_pose'.")
+            raise ValueError(f"reset options: unknown keys {sorted(unknown)}; use {', '.join(repr(k) for k in sorted(allowed))}.")
         mj, m, d = self._mj, self.model, self.data
         preset = options.get("preset", self.preset)
         random_platform = False
@@ -314,8 +357,20 @@ class PegInHoleEnv(gym.Env):
         if "start_pose" in options:
             start = np.asarray(options["start_pose"], dtype=np.float64)
             geo.check_pose(start, "options['start_pose']")
+        elif self.pick is not None:
+            from .pick import sample_pick_start_pose
+
+            start = sample_pick_start_pose(self.np_random)
         else:
             start = sample_start_pose(self.np_random)
+        if self.pick is not None:
+            from .pick import sample_peg_pose
+
+            if "peg_pose" in options:
+                peg_local = np.asarray(options["peg_pose"], dtype=np.float64)
+                geo.check_pose(peg_local, "options['peg_pose']")
+            else:
+                peg_local = sample_peg_pose(self.np_random)
 
         mj.mj_resetData(m, d)
         for attempt in range(60 if random_platform else 1):
@@ -326,6 +381,8 @@ class PegInHoleEnv(gym.Env):
                 if not random_platform or attempt == 59:
                     raise
                 platform = sample_platform_pose(self.np_random)
+        if self.pick is not None:
+            self._place_pick(peg_local)
         mj.mj_forward(m, d)
         # start in equilibrium: apply the holding torques before the first sensor reading,
         # otherwise the F/T sees the tool in free fall (a fake wrench along gravity)
@@ -343,7 +400,11 @@ class PegInHoleEnv(gym.Env):
         self._max_penetration = 0.0
 
         self.reference_provider.reset(int(self.np_random.integers(2**31)))
-        scene = SceneObservation(true_pose=self.platform_pose.copy(), nominal_pose=self.platform_pose.copy(),
+        target = self.platform_pose if self.pick is None else self.peg_start_pose  # pick: the peg's grasp frame
+        if self.pick is not None and self.reference_provider.needs_point_cloud:
+            raise ValueError("reference: task='pick' needs a provider of the peg's grasp frame ('ground_truth' or "
+                             "'noisy'); the point-cloud providers estimate the platform, not the peg.")
+        scene = SceneObservation(true_pose=target.copy(), nominal_pose=target.copy(),
                                  grasp_points=self.grasp_points())
         if self.reference_provider.needs_point_cloud:
             scene.points, scene.colors = self.point_cloud(segment=True)
@@ -400,12 +461,30 @@ class PegInHoleEnv(gym.Env):
         self.platform_pose = platform.copy()
         self.start_pose = start.copy()
 
+    def _place_pick(self, peg_local: np.ndarray) -> None:
+        """Open the fingers and stand the free peg at ``platform @ peg_local`` (hole frame)."""
+        from .pick import FINGER_OPEN
+
+        d, pk = self.data, self.pick
+        d.qpos[pk.finger_qpos] = FINGER_OPEN
+        d.ctrl[pk.finger_act] = FINGER_OPEN
+        self._gripper_cmd = 0.0
+        with geo.checks_disabled():
+            self.peg_start_pose = self.platform_pose @ peg_local
+        pk.set_peg_pose(d, self.peg_start_pose)
+        self._max_peg_height = -np.inf
+
     # ------------------------------------------------------------------ step
     def step(self, action):
         if self._needs_reset:
             raise RuntimeError("PegInHoleEnv.step called before reset() (or after the episode ended).")
-        g_d, gains = self.parse_action(action)
+        g_d, gains, grip = self.parse_pick_action(action)
         mj, m, d = self._mj, self.model, self.data
+        if grip is not None:
+            from .pick import gripper_target
+
+            self._gripper_cmd = grip
+            d.ctrl[self.pick.finger_act] = gripper_target(grip)
         safety = False
         twist_w = np.zeros(6)
         g_cmd = g_d
@@ -441,7 +520,10 @@ class PegInHoleEnv(gym.Env):
 
         depth, lateral = self._tip_in_hole()
         self._max_depth = max(self._max_depth, depth)
-        inserted = depth >= SUCCESS_DEPTH_FRACTION * sc.HOLE_DEPTH and lateral <= self.lateral_tolerance
+        if self.pick is None:
+            inserted = depth >= SUCCESS_DEPTH_FRACTION * sc.HOLE_DEPTH and lateral <= self.lateral_tolerance
+        else:
+            inserted = self._peg_lifted()
         self._success_count = self._success_count + 1 if inserted else 0
         success = self._success_count >= math.ceil(SUCCESS_HOLD_S * CONTROL_FPS)
         limit = self.max_episode_steps
@@ -456,6 +538,8 @@ class PegInHoleEnv(gym.Env):
             reason = "unstable"
         elif safety:
             reason = "safety_stop"
+        elif truncated and self.pick is not None:
+            reason = "peg_fallen" if self.peg_tilt() > math.radians(45) else "timeout"
         elif truncated:
             reason = "jam" if depth > ENTERED_DEPTH else "timeout"
         if terminated or truncated:
@@ -467,6 +551,12 @@ class PegInHoleEnv(gym.Env):
         return sum(int(self.data.warning[w].number) for w in (W.mjWARN_BADQPOS, W.mjWARN_BADQVEL, W.mjWARN_BADQACC))
 
     def _apply_torques(self, tau: np.ndarray) -> None:
+        if self.pick is not None:  # only the robot's own dofs (not the fingers or the free peg)
+            if self.variant == "arm":
+                self.data.ctrl[: len(tau)] = tau
+            else:
+                self.data.qfrc_applied[self.pick.robot_dofs] = tau
+            return
         if self.variant == "arm":
             self.data.ctrl[:] = tau  # motors clip to the Panda's torque limits (ctrlrange)
         else:
@@ -476,6 +566,38 @@ class PegInHoleEnv(gym.Env):
     def lateral_tolerance(self) -> float:
         """Tip within the hole's lateral play plus 0.5 mm of contact compliance."""
         return self.clearance / 2 + 0.0005
+
+    # ------------------------------------------------------------------ pick task
+    def peg_pose(self) -> np.ndarray:
+        """World pose of the free peg's grasp frame (``task="pick"``)."""
+        if self.pick is None:
+            raise AttributeError("peg_pose: only task='pick' has a free peg (in 'insert' the peg is the TCP).")
+        return self.pick.peg_pose(self.data)
+
+    def peg_height(self) -> float:
+        """Height of the peg's tip above the board surface (m, along the hole axis)."""
+        with geo.checks_disabled():
+            return float(-(geo.se3_inverse(self.platform_pose) @ self.peg_pose())[2, 3])
+
+    def peg_tilt(self) -> float:
+        """Angle between the peg axis and the hole axis (rad); 0 = upright."""
+        c = float(self.peg_pose()[:3, 2] @ self.platform_pose[:3, 2])
+        return math.acos(max(-1.0, min(1.0, c)))
+
+    def peg_in_hand(self) -> bool:
+        """Both fingers touch the peg."""
+        left, right = self.pick.fingers_touch_peg(self.data)
+        return bool(left and right)
+
+    def gripper_opening(self) -> float:
+        return self.pick.opening(self.data)
+
+    def _peg_lifted(self) -> bool:
+        from .pick import LIFT_HEIGHT
+
+        h = self.peg_height()
+        self._max_peg_height = max(self._max_peg_height, h)
+        return h >= LIFT_HEIGHT and self.peg_in_hand()
 
     def _tip_in_hole(self) -> tuple[float, float]:
         p = self.ee_pose_in_hole()[:3, 3]
@@ -491,6 +613,8 @@ class PegInHoleEnv(gym.Env):
             wrench = wrench + self.np_random.normal(0.0, self.wrench_noise_std, 6)
         obs = {"agent_pos": agent_pos.astype(np.float32), "wrench": wrench.astype(np.float32),
                "reference_pose": ref.astype(np.float32)}
+        if self.pick is not None:
+            obs["gripper"] = np.array([self.gripper_opening()], dtype=np.float32)
         if self.cameras:
             obs["pixels"] = {c: self._render_camera(c, self.image_size) for c in self.cameras}
         return obs
@@ -498,7 +622,7 @@ class PegInHoleEnv(gym.Env):
     def _info(self, reason, success=False, depth=None, lateral=None) -> dict:
         if depth is None:
             depth, lateral = self._tip_in_hole()
-        return {
+        info = {
             "is_success": bool(success),
             "failure_reason": reason,
             "platform_pose": self.platform_pose.copy(),
@@ -510,6 +634,16 @@ class PegInHoleEnv(gym.Env):
             "max_penetration": getattr(self, "_max_penetration", 0.0),  # episode peak contact penetration, m
             "commanded_pose": self._g_adm.copy(),
         }
+        if self.pick is not None:
+            info.update({
+                "peg_pose": self.peg_pose(),
+                "peg_height": self.peg_height(),  # tip above the board surface, m
+                "max_peg_height": float(getattr(self, "_max_peg_height", -np.inf)),
+                "peg_in_hand": self.peg_in_hand(),
+                "gripper_opening": self.gripper_opening(),
+                "gripper_command": float(self._gripper_cmd),
+            })
+        return info
 
     # ------------------------------------------------------------------ rendering
     def _renderer(self, size: int, kind: str = "rgb"):

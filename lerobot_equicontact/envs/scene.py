@@ -65,6 +65,7 @@ class SceneSpec:
     distractors: bool = False
     n_distractors: int = 6
     offscreen_size: int = 640
+    task: str = "insert"  # "insert" (peg welded in the hand) | "pick" (free peg, actuated fingers)
 
 
 def _f(*xs: float) -> str:
@@ -159,17 +160,26 @@ def tape_geoms() -> list[str]:
     return [_box(f"tape{k}", (x0, y0, z[0]), (x1, y1, z[1]), "tape") for k, ((x0, y0), (x1, y1)) in enumerate(rects)]
 
 
-def tool_body(peg_shape: str) -> str:
-    """Gripper + rigidly held peg + wrist cameras + F/T site. Child of the flange (or link 7)."""
+def peg_geom(peg_shape: str, zc: float) -> str:
+    """The peg (square box or cylinder) centred at ``z = zc`` of its parent body, axis along z."""
     s = PEG_SIDE / 2
     peg_mass = PEG_DENSITY * PEG_LENGTH * (PEG_SIDE**2 if peg_shape == "square" else math.pi * s * s)
-    zc = PEG_TOP + PEG_LENGTH / 2
     if peg_shape == "square":
-        peg = f'<geom name="peg" class="peg" type="box" pos="0 0 {zc:.6g}" size="{_f(s, s, PEG_LENGTH / 2)}" mass="{peg_mass:.6g}"/>'
-    elif peg_shape == "round":
-        peg = f'<geom name="peg" class="peg" type="cylinder" pos="0 0 {zc:.6g}" size="{_f(s, PEG_LENGTH / 2)}" mass="{peg_mass:.6g}"/>'
-    else:
-        raise ValueError(f"peg_shape: expected 'square' or 'round', got {peg_shape!r}.")
+        return f'<geom name="peg" class="peg" type="box" pos="0 0 {zc:.6g}" size="{_f(s, s, PEG_LENGTH / 2)}" mass="{peg_mass:.6g}"/>'
+    if peg_shape == "round":
+        return f'<geom name="peg" class="peg" type="cylinder" pos="0 0 {zc:.6g}" size="{_f(s, PEG_LENGTH / 2)}" mass="{peg_mass:.6g}"/>'
+    raise ValueError(f"peg_shape: expected 'square' or 'round', got {peg_shape!r}.")
+
+
+def tool_body(peg_shape: str, task: str = "insert") -> str:
+    """Gripper + rigidly held peg + wrist cameras + F/T site. Child of the flange (or link 7).
+
+    ``task="pick"``: no peg in the hand; the fingers are position-actuated slide joints
+    (:func:`lerobot_equicontact.envs.pick.finger_bodies`) and the peg is a free body in the world.
+    """
+    s = PEG_SIDE / 2
+    zc = PEG_TOP + PEG_LENGTH / 2
+    peg = peg_geom(peg_shape, zc)
     beta = math.atan2(0.07, (TOOL_TCP_OFFSET + 0.04) - 0.04)  # look 4 cm past the peg tip
     cams = []
     for name, sx in (("wrist_left", -1.0), ("wrist_right", 1.0)):
@@ -180,12 +190,20 @@ def tool_body(peg_shape: str) -> str:
             f'size="0.012 0.015 0.012" rgba="0.1 0.1 0.1 1"/>'
         )
     fy = s + 0.008
+    if task == "pick":
+        from .pick import finger_bodies
+
+        fingers, peg = finger_bodies(), ""
+    else:
+        fingers = (
+            f'<geom name="finger_left" class="gripper" type="box" pos="0 {fy:.6g} 0.085" size="0.01 0.008 0.025" mass="0.05"/>\n'
+            f'        <geom name="finger_right" class="gripper" type="box" pos="0 {-fy:.6g} 0.085" size="0.01 0.008 0.025" mass="0.05"/>'
+        )
     return f"""
       <body name="tool">
         <site name="ft_site" pos="0 0 0" size="0.005" rgba="1 0 0 1" group="4"/>
         <geom name="hand" class="gripper" type="box" pos="0 0 0.03" size="0.025 0.09 0.03" mass="0.6"/>
-        <geom name="finger_left" class="gripper" type="box" pos="0 {fy:.6g} 0.085" size="0.01 0.008 0.025" mass="0.05"/>
-        <geom name="finger_right" class="gripper" type="box" pos="0 {-fy:.6g} 0.085" size="0.01 0.008 0.025" mass="0.05"/>
+        {fingers}
         {peg}
         {"".join(cams)}
         <site name="tcp" pos="0 0 {TOOL_TCP_OFFSET:.6g}" size="0.003" rgba="0 1 0 1" group="4"/>
@@ -194,7 +212,8 @@ def tool_body(peg_shape: str) -> str:
 
 def panda_bodies(tool: str) -> str:
     """Franka Panda kinematics and inertias (Franka's published parameters, as in MuJoCo
-    Menagerie's ``franka_emika_panda``), with capsule visuals and no arm collisions."""
+    Menagerie's ``franka_emika_panda``), with capsule links that collide with the table and the
+    board (not with each other, the tool or the peg: collision bit 2, see ``build_mjcf``)."""
     return f"""
     <body name="link0" childclass="panda">
       <inertial mass="0.629769" pos="-0.041018 -0.00014 0.049974" fullinertia="0.00315 0.00388 0.004285 8.2904e-07 0.00015 8.2299e-06"/>
@@ -276,7 +295,9 @@ def build_mjcf(spec: SceneSpec) -> str:
         raise ValueError(f"variant: expected 'arm' or 'floating', got {spec.variant!r}.")
     if not (0.0 < spec.clearance <= 0.01):
         raise ValueError(f"clearance: expected a total clearance in (0, 0.01] m, got {spec.clearance!r}.")
-    tool = tool_body(spec.peg_shape)
+    if spec.task not in ("insert", "pick"):
+        raise ValueError(f"task: expected 'insert' or 'pick', got {spec.task!r}.")
+    tool = tool_body(spec.peg_shape, spec.task)
     robot = panda_bodies(tool) if spec.variant == "arm" else floating_body(tool)
     hole = square_hole_geoms(spec.clearance) if spec.peg_shape == "square" else round_hole_geoms(spec.clearance)
     actuators = ""
@@ -285,6 +306,12 @@ def build_mjcf(spec: SceneSpec) -> str:
             f'<motor name="motor{i + 1}" joint="joint{i + 1}" ctrlrange="{-t:g} {t:g}"/>'
             for i, t in enumerate(PANDA_TORQUE_LIMIT)
         ) + "</actuator>"
+    free_peg = finger_default = ""
+    if spec.task == "pick":
+        from .pick import finger_default_class, free_peg_body, gripper_actuators
+
+        free_peg, finger_default = free_peg_body(spec.peg_shape), finger_default_class()
+        actuators = (actuators or "<actuator></actuator>").replace("</actuator>", gripper_actuators() + "</actuator>")
     distractors = distractor_bodies(spec.n_distractors) if spec.distractors else ""
     size = spec.offscreen_size
     return f"""<mujoco model="equicontact_peg_in_hole">
@@ -300,20 +327,20 @@ def build_mjcf(spec: SceneSpec) -> str:
     <default class="visual"><geom contype="0" conaffinity="0" group="1"/></default>
     <default class="panda">
       <joint damping="0.5" armature="0.1"/>
-      <default class="link"><geom contype="0" conaffinity="0" group="1" rgba="0.95 0.95 0.95 1" mass="0"/></default>
-      <default class="link_white"><geom contype="0" conaffinity="0" group="1" rgba="0.2 0.2 0.2 1" mass="0"/></default>
+      <default class="link"><geom contype="0" conaffinity="2" condim="3" group="1" rgba="0.95 0.95 0.95 1" mass="0"/></default>
+      <default class="link_white"><geom contype="0" conaffinity="2" condim="3" group="1" rgba="0.2 0.2 0.2 1" mass="0"/></default>
     </default>
     <default class="contact">
       <geom contype="1" conaffinity="1" condim="3" friction="{CONTACT_FRICTION}" solref="{CONTACT_SOLREF}" solimp="{CONTACT_SOLIMP}"/>
-      <default class="board"><geom rgba="0.78 0.78 0.78 1"/></default>
+      <default class="board"><geom contype="3" rgba="0.78 0.78 0.78 1"/></default>
       <default class="peg"><geom rgba="0.95 0.8 0.1 1"/></default>
       <default class="gripper"><geom rgba="0.12 0.12 0.12 1"/></default>
-    </default>
+    </default>{finger_default}
     <default class="tape"><geom contype="0" conaffinity="0" group="1" rgba="0.1 0.3 0.85 1"/></default>
   </default>
   <worldbody>
     <light name="top" pos="0.4 0 1.5" dir="0 0 -1" diffuse="0.3 0.3 0.3" specular="0.05 0.05 0.05"/>
-    <geom name="table" class="visual" type="box" pos="0.45 0 -0.01" size="0.6 0.6 0.01" rgba="0.55 0.45 0.35 1"/>
+    <geom name="table" type="box" pos="0.45 0 -0.01" size="0.6 0.6 0.01" rgba="0.55 0.45 0.35 1" contype="2" conaffinity="0" group="1"/>
     <camera name="{RENDER_CAMERA}" pos="1.25 -0.55 0.75" mode="targetbody" target="platform" fovy="45"/>
     <camera name="external_left" pos="0.75 0.45 0.55" mode="targetbody" target="platform" fovy="45"/>
     <camera name="external_right" pos="0.75 -0.45 0.55" mode="targetbody" target="platform" fovy="45"/>
@@ -322,6 +349,7 @@ def build_mjcf(spec: SceneSpec) -> str:
       {"".join(c.replace('class="board"', 'class="board"') for c in hole)}
       {"".join(tape_geoms())}
     </body>
+    {free_peg}
     {distractors}
   </worldbody>
   <sensor>
