@@ -43,7 +43,8 @@ def test_baseline_view_is_a_slice_of_the_world_dataset(world, tmp_path, target):
     before = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in world.rglob("*") if p.is_file()}
     out = make_baseline_view(target, "local/world", f"local/{target}", root=world, output_root=tmp_path / target)
     src, dst = _data(world), _data(out)
-    state, wrench, action = _stack(src, schema.STATE), _stack(src, schema.WRENCH), _stack(src, schema.ACTION)
+    world_state, action = _stack(src, schema.STATE), _stack(src, schema.ACTION)
+    state, wrench = world_state[:, schema.STATE_SLICES["pose"]], world_state[:, schema.STATE_SLICES["wrench"]]
     new_state, new_action = _stack(dst, schema.STATE), _stack(dst, schema.ACTION)
     if target == "world_pose":
         assert new_state.shape == (len(src), 9) and new_action.shape == (len(src), 9)
@@ -57,6 +58,8 @@ def test_baseline_view_is_a_slice_of_the_world_dataset(world, tmp_path, target):
     # the dataset opens, shapes and recomputed stats match the new columns, videos are copied unchanged
     ds = LeRobotDataset(f"local/{target}", root=out)
     assert tuple(ds.meta.features[schema.STATE]["shape"]) == (new_state.shape[1],)
+    assert ds.meta.features[schema.STATE]["names"][:9] == list(schema.POSE_NAMES)
+    assert schema.REFERENCE_POSE not in ds.meta.features and schema.WRENCH not in ds.meta.features
     assert tuple(ds.meta.features[schema.ACTION]["shape"]) == (new_action.shape[1],)
     np.testing.assert_allclose(np.asarray(ds.meta.stats[schema.STATE]["mean"]), new_state.mean(0), rtol=1e-4, atol=1e-5)
     np.testing.assert_allclose(np.asarray(ds.meta.stats[schema.ACTION]["max"]), new_action.max(0), rtol=1e-5, atol=1e-6)
@@ -70,12 +73,20 @@ def test_baseline_view_is_a_slice_of_the_world_dataset(world, tmp_path, target):
 
 
 def test_baseline_view_rejects_non_world_datasets():
-    feats = {schema.STATE: {"dtype": "float32", "shape": [12]}, schema.WRENCH: {"dtype": "float32", "shape": [6]},
-             schema.ACTION: {"dtype": "float32", "shape": [15]}}
-    with pytest.raises(ValueError, match="observation.state"):
+    feats = {schema.STATE: {"dtype": "float32", "shape": [12], "names": [f"e{i}" for i in range(12)]},
+             schema.ACTION: {"dtype": "float32", "shape": [15], "names": list(schema.ACTION_NAMES)}}
+    with pytest.raises(ValueError, match=r"observation.state: lacks the name\(s\) \['x', 'y'.*equicontact_sim"):
         view_features("world_pose", feats)
     with pytest.raises(ValueError, match="target"):
-        view_features("bogus", {**feats, schema.STATE: {"dtype": "float32", "shape": [9]}})
+        view_features("bogus", feats)
+    # the older split layout is still read; a trailing gripper column passes through
+    split = {schema.STATE: {"dtype": "float32", "shape": [9], "names": list(schema.POSE_NAMES)},
+             schema.WRENCH: {"dtype": "float32", "shape": [6], "names": list(schema.WRENCH_NAMES)},
+             schema.REFERENCE_POSE: {"dtype": "float32", "shape": [9], "names": list(schema.POSE_NAMES)},
+             schema.ACTION: {"dtype": "float32", "shape": [16], "names": list(schema.ACTION_NAMES) + ["gripper.cmd"]}}
+    out, _ = view_features("world_pose_wrench", split)
+    assert out[schema.STATE]["shape"] == [15] and out[schema.ACTION]["names"][-1] == "gripper.cmd"
+    assert set(out) == {schema.STATE, schema.ACTION}
 
 
 def test_world_wrench_env_frame_feeds_15d_states():

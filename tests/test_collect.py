@@ -35,11 +35,17 @@ def test_collected_dataset_opens_with_the_world_schema(collected):
 
     ds = LeRobotDataset("local/pih_world", root=collected)
     assert ds.meta.total_episodes == 2 and ds.fps == schema.FPS
-    for key, dim in ((schema.STATE, 9), (schema.WRENCH, 6), (schema.REFERENCE_POSE, 9), (schema.ACTION, 15)):
-        assert tuple(ds.meta.features[key]["shape"]) == (dim,), key
+    # LeRobot's native recorder layout: one named 24-dim state, the 15 named action columns
+    feats = ds.meta.features
+    assert {k for k in feats if k.startswith("observation.") or k == "action"} == {
+        schema.STATE, schema.ACTION, *(schema.image_key(c) for c in schema.WRIST_CAMERAS)}
+    assert feats[schema.STATE]["names"] == list(schema.STATE_NAMES) and tuple(feats[schema.STATE]["shape"]) == (24,)
+    assert feats[schema.ACTION]["names"] == list(schema.ACTION_NAMES) and tuple(feats[schema.ACTION]["shape"]) == (15,)
+    assert feats[schema.STATE]["dtype"] == feats[schema.ACTION]["dtype"] == "float32"
     for cam in schema.WRIST_CAMERAS:
-        assert ds.meta.features[schema.image_key(cam)]["dtype"] == "video"
+        assert feats[schema.image_key(cam)]["dtype"] == "video"
     item = ds[len(ds) - 1]
+    assert item[schema.STATE].shape == (24,) and item[schema.ACTION].shape == (15,)
     assert item["observation.images.wrist_right"].shape == (3, 32, 32)
     assert item["task"] in PIH_PLACE_PROMPTS
     assert {ds.meta.episodes[i]["tasks"][0] for i in range(2)} <= set(PIH_PLACE_PROMPTS)
@@ -48,14 +54,16 @@ def test_collected_dataset_opens_with_the_world_schema(collected):
 def test_recorded_episodes_are_real_successful_insertions(collected):
     df = pd.concat([pd.read_parquet(p) for p in sorted((collected / "data").glob("*/*.parquet"))])
     for ep, rows in df.groupby("episode_index"):
-        state = np.stack(rows[schema.STATE].values).astype(np.float64)
-        ref = np.stack(rows[schema.REFERENCE_POSE].values).astype(np.float64)
+        world = np.stack(rows[schema.STATE].values).astype(np.float64)
+        state, ref = world[:, schema.STATE_SLICES["pose"]], world[:, schema.STATE_SLICES["reference_pose"]]
+        wrench = world[:, schema.STATE_SLICES["wrench"]]
         action = np.stack(rows[schema.ACTION].values).astype(np.float64)
         g_in_ref = geo.se3_inverse(geo.pos_rot6d_to_pose(ref)) @ geo.pos_rot6d_to_pose(state)
         depth = g_in_ref[:, 2, 3]
         assert depth[0] < 0, f"episode {ep}: starts above the hole"
         assert depth[-1] > 0.7 * HOLE_DEPTH, f"episode {ep}: ends deep in the hole (depth {depth[-1]:.4f} m)"
         assert np.hypot(*g_in_ref[-1, :2, 3]) < 0.002
+        assert np.abs(wrench[:, 2]).max() > 2.0  # contact: the insertion presses along the peg axis (F/T part of the state)
         # the expert's gain schedule: high -> contact -> insertion modes of the paper
         modes = [next((m for m, v in GAIN_MODES.items() if np.allclose(v, k)), None) for k in action[:, 9:]]
         assert None not in modes and modes[0] == "high" and modes[-1] == "insertion"

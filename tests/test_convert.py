@@ -29,6 +29,11 @@ def _stack(df: pd.DataFrame, key: str) -> np.ndarray:
     return np.stack(df[key].values).astype(np.float64)
 
 
+def _part(df: pd.DataFrame, part: str) -> np.ndarray:
+    """A part (pose / wrench / reference_pose) of the stored 24-dim world state."""
+    return _stack(df, schema.STATE)[:, schema.STATE_SLICES[part]]
+
+
 def _tree_digest(root: Path) -> dict[str, str]:
     return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(root.rglob("*")) if p.is_file()}
 
@@ -64,8 +69,9 @@ def test_values_stats_and_videos(converted):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     src, out = _data(converted["world"]), _data(converted["ee"])
-    state, h = frames.world_to_ee_observation(_stack(src, schema.STATE), _stack(src, schema.REFERENCE_POSE), _stack(src, schema.WRENCH))
-    action = frames.world_to_ee_action(_stack(src, schema.STATE), _stack(src, schema.ACTION))
+    assert _stack(src, schema.STATE).shape == (60, 24)  # the recorder's layout
+    state, h = frames.world_to_ee_observation(_part(src, "pose"), _part(src, "reference_pose"), _part(src, "wrench"))
+    action = frames.world_to_ee_action(_part(src, "pose"), _stack(src, schema.ACTION))
     np.testing.assert_allclose(_stack(out, schema.STATE), state, atol=1e-5)
     np.testing.assert_allclose(_stack(out, schema.EE_POSE_IN_REF), h, atol=1e-5)
     np.testing.assert_allclose(_stack(out, schema.ACTION), action, atol=1e-5)
@@ -88,7 +94,7 @@ def test_values_stats_and_videos(converted):
 
 def test_converted_dataset_is_left_invariant(converted):
     a, b = _data(converted["ee"]), _data(converted["moved_ee"])
-    world_a, world_b = _stack(_data(converted["world"]), schema.STATE), _stack(_data(converted["moved"]), schema.STATE)
+    world_a, world_b = _part(_data(converted["world"]), "pose"), _part(_data(converted["moved"]), "pose")
     assert np.abs(world_a - world_b).max() > 0.5  # the world data really differs
     for key in (schema.STATE, schema.EE_POSE_IN_REF, schema.ACTION):
         np.testing.assert_allclose(_stack(a, key), _stack(b, key), atol=2e-5, err_msg=key)  # float32 storage
@@ -107,24 +113,43 @@ def test_cli_convert_and_refuses_existing_output(converted, tmp_path):
     assert not (tmp_path / "twice").exists()
 
 
-def _numeric_world_dataset(root: Path, fps: int = schema.FPS, drop: str | None = None, corrupt=None) -> Path:
-    """A camera-less world dataset written directly with LeRobot's writer (bad data allowed)."""
+def _numeric_world_dataset(root: Path, fps: int = schema.FPS, state_names=None, action_names=None, corrupt=None,
+                           layout: str = "state24", repo_id: str = "local/bad", seed: int = 0) -> Path:
+    """A camera-less world dataset written directly with LeRobot's writer (bad data allowed).
+
+    ``state_names``: the names (and order) of the stored state, any subset/permutation of the 24;
+    ``action_names``: of the stored action (the 15, permuted, or with extra columns, filled with
+    ``0.5``); ``layout="split"``: the older three-feature layout.
+    """
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     feats = world_features(cameras=())
-    if drop:
-        feats.pop(drop)
-    ds = LeRobotDataset.create("local/bad", fps=fps, features=feats, root=root, use_videos=False)
-    rng = np.random.default_rng(0)
+    state_names = list(state_names or schema.STATE_NAMES)
+    action_names = list(action_names or schema.ACTION_NAMES)
+    if layout == "split":
+        feats[schema.STATE] = {"dtype": "float32", "shape": (9,), "names": list(schema.POSE_NAMES)}
+        feats[schema.WRENCH] = {"dtype": "float32", "shape": (6,), "names": list(schema.WRENCH_NAMES)}
+        feats[schema.REFERENCE_POSE] = {"dtype": "float32", "shape": (9,), "names": list(schema.POSE_NAMES)}
+    else:
+        feats[schema.STATE] = {"dtype": "float32", "shape": (len(state_names),), "names": state_names}
+    feats[schema.ACTION] = {"dtype": "float32", "shape": (len(action_names),), "names": action_names}
+    ds = LeRobotDataset.create(repo_id, fps=fps, features=feats, root=root, use_videos=False)
+    rng = np.random.default_rng(seed)
     for ep in range(2):
         data = synthetic_episode(8, rng)
         if corrupt is not None and ep == 1:
             corrupt(data)
+        full = dict(zip(schema.STATE_NAMES, np.concatenate([data["state"], data["wrench"], data["reference_pose"]], 1).T))
+        act = dict(zip(schema.ACTION_NAMES, data["action"].T))
         for t in range(8):
-            frame = {"task": "insert"}
-            for key, col in ((schema.STATE, "state"), (schema.WRENCH, "wrench"), (schema.REFERENCE_POSE, "reference_pose"), (schema.ACTION, "action")):
-                if key in feats:
-                    frame[key] = data[col][t].astype(np.float32)
+            frame = {"task": "insert",
+                     schema.ACTION: np.array([act[n][t] if n in act else 0.5 for n in action_names], dtype=np.float32)}
+            if layout == "split":
+                frame[schema.STATE] = data["state"][t].astype(np.float32)
+                frame[schema.WRENCH] = data["wrench"][t].astype(np.float32)
+                frame[schema.REFERENCE_POSE] = data["reference_pose"][t].astype(np.float32)
+            else:
+                frame[schema.STATE] = np.array([full[n][t] for n in state_names], dtype=np.float32)
             ds.add_frame(frame)
         ds.save_episode()
     ds.finalize()
@@ -150,10 +175,15 @@ def _zero_gain(d):
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"drop": schema.REFERENCE_POSE}, r"lacks the world-frame feature\(s\) \['observation.reference_pose'\]"),
-        ({"drop": schema.WRENCH}, r"observation.wrench"),
-        ({"corrupt": _nan_state}, r"observation.state: NaN or Inf at episode 1, frame 3"),
-        ({"corrupt": _skewed_reference}, r"observation.reference_pose: rotation not orthonormal at episode 1, frame 0"),
+        # a robot whose state lacks the reference pose (9 + 6 names)
+        ({"state_names": schema.POSE_NAMES + schema.WRENCH_NAMES},
+         r"observation.state: lacks the name\(s\) \['ref_x', 'ref_y', .*'ref_r32'\] \(it has 15 names.*"
+         r"lerobot-record --robot.type=equicontact_sim .*lerobot-equicontact collect"),
+        ({"state_names": schema.POSE_NAMES + schema.REFERENCE_POSE_NAMES}, r"lacks the name\(s\) \['fx', 'fy', 'fz', 'mx', 'my', 'mz'\]"),
+        ({"action_names": schema.POSE_NAMES + ("k1", "k2", "k3", "k4", "k5", "k6")}, r"action: lacks the name\(s\) \['kp_x'"),
+        ({"corrupt": _nan_state}, r"observation.state\[x..r32\] \(pose\): NaN or Inf at episode 1, frame 3"),
+        ({"corrupt": _skewed_reference}, r"observation.state\[ref_x..ref_r32\] \(reference pose\): rotation not orthonormal at episode 1, frame 0"),
+        ({"corrupt": _skewed_reference, "layout": "split"}, r"observation.reference_pose: rotation not orthonormal at episode 1, frame 0"),
         ({"corrupt": _skewed_action}, r"action\[:9\] \(desired pose\): rotation not orthonormal at episode 1, frame 5"),
         ({"corrupt": _zero_gain}, r"gains\): non-positive stiffness at episode 1, frame 2"),
         ({"fps": 20}, r"fps: the source dataset runs at 20 Hz, expected 30 Hz"),
@@ -174,23 +204,54 @@ def test_per_step_is_the_only_offline_convention(converted, tmp_path):
 
 
 def test_wrong_feature_shape_is_named(tmp_path):
-    """A [p, quat] (7) state instead of [p, rot6d] (9): refused before anything is written."""
+    """A [p, quat] state (x, y, z, qx, qy, qz, qw) instead of the schema's names: refused before anything is written."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     feats = world_features(cameras=())
-    feats[schema.STATE] = {"dtype": "float32", "shape": (7,), "names": None}
+    feats[schema.STATE] = {"dtype": "float32", "shape": (7,), "names": ["x", "y", "z", "qx", "qy", "qz", "qw"]}
     ds = LeRobotDataset.create("local/quat", fps=schema.FPS, features=feats, root=tmp_path / "src", use_videos=False)
     data = synthetic_episode(4, np.random.default_rng(0))
     for t in range(4):
         ds.add_frame({"task": "insert", schema.STATE: geo.pose_to_pos_quat(geo.pos_rot6d_to_pose(data["state"][t])).astype(np.float32),
-                      schema.WRENCH: data["wrench"][t].astype(np.float32),
-                      schema.REFERENCE_POSE: data["reference_pose"][t].astype(np.float32),
                       schema.ACTION: data["action"][t].astype(np.float32)})
     ds.save_episode()
     ds.finalize()
-    with pytest.raises(DatasetConversionError, match=r"observation.state: expected shape \(9,\) in the world-frame schema, the source has \(7,\)"):
+    with pytest.raises(DatasetConversionError, match=r"observation.state: lacks the name\(s\) \['r11', 'r21', 'r31', 'r12', 'r22', 'r32', 'fx'"):
         convert_dataset("local/quat", "local/quat_ee", root=tmp_path / "src", output_root=tmp_path / "out", progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["src"]
+
+
+def test_parts_are_read_by_name_and_extra_action_columns_pass_through(tmp_path):
+    """The same data stored in the canonical order, in a permuted order with an extra ``gripper.cmd``
+    action column, and in the older split layout converts to the same end-effector dataset."""
+    perm = np.random.default_rng(1).permutation(len(schema.STATE_NAMES))
+    state_perm = [schema.STATE_NAMES[i] for i in perm]
+    action_perm = list(schema.ACTION_NAMES[9:]) + ["gripper.cmd"] + list(schema.ACTION_NAMES[:9])
+    roots = {
+        "canonical": _numeric_world_dataset(tmp_path / "canonical", repo_id="local/canonical"),
+        "permuted": _numeric_world_dataset(tmp_path / "permuted", state_names=state_perm, action_names=action_perm, repo_id="local/permuted"),
+        "split": _numeric_world_dataset(tmp_path / "split", layout="split", repo_id="local/split"),
+    }
+    out = {}
+    for name, root in roots.items():
+        convert_dataset(f"local/{name}", f"local/{name}_ee", root=root, output_root=tmp_path / f"{name}_ee", progress=False)
+        out[name] = _data(tmp_path / f"{name}_ee")
+    for name in ("permuted", "split"):
+        for key in (schema.STATE, schema.EE_POSE_IN_REF):
+            np.testing.assert_array_equal(_stack(out[name], key), _stack(out["canonical"], key), err_msg=f"{name} {key}")
+    np.testing.assert_array_equal(_stack(out["split"], schema.ACTION), _stack(out["canonical"], schema.ACTION))
+    permuted_action = _stack(out["permuted"], schema.ACTION)
+    assert permuted_action.shape == (16, 13)
+    np.testing.assert_array_equal(permuted_action[:, :12], _stack(out["canonical"], schema.ACTION))
+    np.testing.assert_array_equal(permuted_action[:, 12], 0.5)  # gripper.cmd, unchanged
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    ds = LeRobotDataset("local/permuted_ee", root=tmp_path / "permuted_ee")
+    assert ds.features[schema.ACTION]["names"][-1] == "gripper.cmd" and ds[3][schema.ACTION].shape == (13,)
+    split_ee = LeRobotDataset("local/split_ee", root=tmp_path / "split_ee")
+    assert schema.WRENCH not in split_ee.features and schema.REFERENCE_POSE not in split_ee.features
+    assert set(split_ee.meta.stats) >= {schema.STATE, schema.EE_POSE_IN_REF, schema.ACTION}
+    assert schema.WRENCH not in split_ee.meta.stats
 
 
 def test_push_to_hub_uploads_the_converted_dataset(converted, tmp_path, monkeypatch):

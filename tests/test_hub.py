@@ -22,21 +22,15 @@ import pytest
 
 from lerobot_equicontact.datasets import schema
 from lerobot_equicontact.datasets.hub import add_hub_arguments, dataset_card_text, dataset_layout, write_dataset_card
-from lerobot_equicontact.teleop.action_keys import ACTION_KEYS, POSE_KEYS, WRENCH_KEYS
+from lerobot_equicontact.datasets.record import world_features as _world_features
+from lerobot_equicontact.teleop.action_keys import POSE_KEYS, WRENCH_KEYS
 
 TESTS = Path(__file__).parent
 
 
 def world_features(size=32):
-    feats = {
-        schema.STATE: {"dtype": "float32", "shape": (9,), "names": list(POSE_KEYS)},
-        schema.WRENCH: {"dtype": "float32", "shape": (6,), "names": list(WRENCH_KEYS)},
-        schema.REFERENCE_POSE: {"dtype": "float32", "shape": (9,), "names": list(POSE_KEYS)},
-        schema.ACTION: {"dtype": "float32", "shape": (15,), "names": list(ACTION_KEYS)},
-    }
-    for cam in schema.WRIST_CAMERAS:
-        feats[schema.image_key(cam)] = {"dtype": "video", "shape": (size, size, 3), "names": ["height", "width", "channels"]}
-    return feats
+    """The features ``collect`` and ``lerobot-record`` on ``equicontact_sim`` write."""
+    return _world_features(image_size=size)
 
 
 def make_world_dataset(root, episodes=2, frames=6, size=32):
@@ -69,10 +63,20 @@ def test_layout_detection_and_card_states_conventions():
                        schema.ACTION: {"shape": (12,)}}}
     ee_text = dataset_card_text(ee)
     assert dataset_layout(ee) == "ee" and "log10" in ee_text and "rotvec" in ee_text and "GCEV" in ee_text
-    recorded = {"features": {schema.STATE: {"shape": [24]}, schema.ACTION: {"shape": [15]}}}
-    assert dataset_layout(recorded) == "recorded" and "split_recorded_state" in dataset_card_text(recorded)
+    assert "`ref_x..ref_r32`" in text and "`fx..mz`" in text and "lerobot-record" in text
+    gripper = {"features": world_features() | {schema.ACTION: {"dtype": "float32", "shape": (16,),
+                                                              "names": list(schema.ACTION_NAMES) + ["gripper.cmd"]}}}
+    assert dataset_layout(gripper) == "world" and "| `action` | 16 |" in dataset_card_text(gripper)
+    assert "`gripper.cmd` (unchanged)" in dataset_card_text(gripper)
     with pytest.raises(ValueError, match="not an EquiContact dataset"):
         dataset_layout({"features": {schema.STATE: {"shape": (7,)}, schema.ACTION: {"shape": (7,)}}})
+    unnamed = {"features": {schema.STATE: {"shape": [24], "names": None}, schema.ACTION: {"shape": [15]}}}
+    with pytest.raises(ValueError, match=r"lacks the name\(s\) \['x', 'y'.*equicontact_sim"):
+        dataset_layout(unnamed)
+    split = {"features": {schema.STATE: {"shape": [9], "names": list(POSE_KEYS)}, schema.WRENCH: {"shape": [6], "names": list(WRENCH_KEYS)},
+                          schema.REFERENCE_POSE: {"shape": [9]}, schema.ACTION: {"shape": [15]}}}
+    with pytest.raises(ValueError, match="older split world layout.*convert"):
+        dataset_layout(split)
 
 
 def test_hub_cli_arguments():
@@ -147,7 +151,7 @@ def test_push_then_pull_round_trip_against_fake_hub(world_dataset, fake_hub, tmp
     for i in range(a.num_frames):
         fa, fb = a[i], b[i]
         assert fa["task"] == fb["task"]
-        for key in (schema.STATE, schema.WRENCH, schema.REFERENCE_POSE, schema.ACTION, schema.image_key("wrist_left")):
+        for key in (schema.STATE, schema.ACTION, schema.image_key("wrist_left")):
             np.testing.assert_array_equal(fa[key].numpy(), fb[key].numpy())
     card = (pulled_root / "README.md").read_text()
     assert "frame:world" in card and "rot6d" in card and "Reference frame source: ground truth" in card

@@ -97,7 +97,7 @@ def _env(tmp_path):
 
 
 @pytest.mark.slow
-def test_lerobot_record_cli_on_sim_robot_gives_schema_dataset(tmp_path):
+def test_lerobot_record_cli_on_sim_robot_gives_the_collect_schema(tmp_path):
     if not LEROBOT_RECORD.exists():
         pytest.skip("lerobot-record script not installed next to the interpreter")
     root = tmp_path / "rec"
@@ -121,37 +121,56 @@ def test_lerobot_record_cli_on_sim_robot_gives_schema_dataset(tmp_path):
     frame = ds[0]
     assert frame["observation.images.wrist_left"].shape == (3, 32, 32) and frame["task"] == "insert the peg"
 
-    import argparse
+    # ---- the same schema as `lerobot-equicontact collect`, feature for feature (meta/info.json)
+    from lerobot_equicontact.cli.main import main
+    from lerobot_equicontact.datasets import schema
 
-    from lerobot_equicontact.cli import finish_recording
+    collected = tmp_path / "collected"
+    assert main(["collect", "--output-repo-id", "local/collected", "--root", str(collected), "--episodes", "1",
+                 "--variant", "floating", "--image-size", "32", "--max-episode-steps", "300"]) == 0
+    rec_info = json.loads((root / "meta" / "info.json").read_text())
+    col_info = json.loads((collected / "meta" / "info.json").read_text())
+    assert list(rec_info["features"]) == list(col_info["features"])
+    for key, ft in rec_info["features"].items():
+        assert ft == col_info["features"][key], key  # dtype, shape, names, and the video info
+    assert rec_info["fps"] == col_info["fps"] == schema.FPS
+    assert rec_info["features"]["observation.state"]["names"] == list(schema.STATE_NAMES)
 
-    parser = argparse.ArgumentParser()
-    finish_recording.register(parser.add_subparsers())
-    out = tmp_path / "schema"
-    args = parser.parse_args(["finish-recording", f"--root={root}", f"--output-root={out}", "--prompts=pih_place"])
-    assert args.func(args) == 0
-    split = LeRobotDataset("local/teleop_test", root=out)
-    for key, dim in {"observation.state": 9, "observation.wrench": 6, "observation.reference_pose": 9, "action": 15}.items():
-        assert split.features[key]["shape"] == (dim,)
-    f0, g0 = ds[5], split[5]
-    np.testing.assert_array_equal(g0["observation.state"], f0["observation.state"][:9])
-    np.testing.assert_array_equal(g0["observation.wrench"], f0["observation.state"][9:15])
-    np.testing.assert_array_equal(g0["observation.reference_pose"], f0["observation.state"][15:])
-    np.testing.assert_allclose(split.meta.stats["observation.wrench"]["mean"], ds.meta.stats["observation.state"]["mean"][9:15])
+    # ---- convertible as recorded, without any finishing step
+    ee = tmp_path / "rec_ee"
+    assert main(["convert", "--repo-id", "local/teleop_test", "--root", str(root), "--output-repo-id", "local/rec_ee",
+                 "--output-root", str(ee)]) == 0
+    from lerobot_equicontact.processors import frames
+
+    conv = LeRobotDataset("local/rec_ee", root=ee)
+    assert conv.num_frames == ds.num_frames and conv.features["observation.state"]["shape"] == (12,)
+    want_state, want_h = frames.world_to_ee_observation(states[:, schema.STATE_SLICES["pose"]].astype(np.float64),
+                                                        states[:, schema.STATE_SLICES["reference_pose"]].astype(np.float64),
+                                                        states[:, schema.STATE_SLICES["wrench"]].astype(np.float64))
+    want_action = frames.world_to_ee_action(states[:, :9].astype(np.float64), actions.astype(np.float64))
+    got = [conv[i] for i in range(conv.num_frames)]
+    np.testing.assert_allclose(np.stack([g["observation.state"].numpy() for g in got]), want_state, atol=2e-5)
+    np.testing.assert_allclose(np.stack([g["observation.ee_pose_in_ref"].numpy() for g in got]), want_h, atol=2e-5)
+    np.testing.assert_allclose(np.stack([g["action"].numpy() for g in got]), want_action, atol=2e-5)
+    assert got[0]["task"] == "insert the peg"
+    wrench_view = tmp_path / "rec_wrench"
+    assert main(["convert", "--repo-id", "local/teleop_test", "--root", str(root), "--output-repo-id", "local/rec_wrench",
+                 "--output-root", str(wrench_view), "--target", "world_pose_wrench"]) == 0
+    view = LeRobotDataset("local/rec_wrench", root=wrench_view)
+    np.testing.assert_array_equal(view[5]["observation.state"].numpy(), states[5, :15])
+
+    # ---- optional: the paper's per-episode prompts (in place, LeRobot's modify_tasks; schema unchanged)
+    import shutil
+
+    from lerobot_equicontact.datasets.record import assign_paper_prompts
     from lerobot_equicontact.prompts import PIH_PLACE_PROMPTS
 
-    assert g0["task"] in PIH_PLACE_PROMPTS
-
-    from lerobot_equicontact.robots.record_layout import world_layout_root
-
-    assert world_layout_root(out, tmp_path / "work") == out  # already in the schema: untouched
-    assert world_layout_root(root, tmp_path / "work") == tmp_path / "work" / "rec_world"
-    try:
-        from lerobot_equicontact.datasets.record import world_features
-    except ImportError:
-        return
-    for key, ft in world_features(image_size=32).items():  # same schema as `lerobot-equicontact collect`
-        assert split.features[key]["names"] == ft["names"] and tuple(split.features[key]["shape"]) == tuple(ft["shape"])
+    prompted = tmp_path / "prompted"
+    shutil.copytree(root, prompted)
+    prompts = assign_paper_prompts(prompted, "pih_place", seed=0, repo_id="local/teleop_test")
+    again = LeRobotDataset("local/teleop_test", root=prompted)
+    assert again[0]["task"] == prompts[0] and prompts[0] in PIH_PLACE_PROMPTS
+    assert json.loads((prompted / "meta" / "info.json").read_text())["features"] == rec_info["features"]
 
 
 @pytest.mark.slow

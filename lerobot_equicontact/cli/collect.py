@@ -25,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--image-size", type=int, default=128, help="square wrist-camera resolution")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--reference", default="ground_truth", choices=["ground_truth", "noisy"],
-                   help="reference-frame provider recorded in observation.reference_pose (noise is better added at training time)")
+                   help="reference-frame provider recorded in observation.state ref_x..ref_r32 (noise is better added at training time)")
     p.add_argument("--max-episode-steps", type=int, default=300)
     p.add_argument("--max-attempts", type=int, default=None, help="give up after this many attempts (default 2N+5)")
     p.add_argument("--push-to-hub", action="store_true")

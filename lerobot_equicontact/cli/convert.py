@@ -10,11 +10,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "convert",
         help="convert a world-frame dataset into a left-invariant end-effector-frame one",
         description=(
-            "Read a world-frame LeRobotDataset (observation.state = EE pose [p, rot6d], observation.wrench, "
-            "observation.reference_pose, action = desired pose + 6 gains) and write a NEW v3.0 dataset with "
-            "observation.state = [GCEV, wrench] (12), observation.ee_pose_in_ref (9) and action = "
-            "[g^-1 g_d as (p, rotvec), log10 gains] (12). Videos are copied without re-encoding; stats are "
-            "recomputed; the source is left untouched. Joint-space sources: pass --urdf and --ee-frame."
+            "Read a world-frame LeRobotDataset (written by `lerobot-equicontact collect` or by `lerobot-record "
+            "--robot.type=equicontact_sim`: observation.state = 24 named floats, EE pose [p, rot6d] x..r32, wrench "
+            "fx..mz, reference pose ref_x..ref_r32; action = desired pose + 6 gains, by name) and write a NEW v3.0 "
+            "dataset with observation.state = [GCEV, wrench] (12), observation.ee_pose_in_ref (9) and action = "
+            "[g^-1 g_d as (p, rotvec), log10 gains] (12, extra named action columns appended unchanged). Videos are "
+            "copied without re-encoding; stats are recomputed; the source is left untouched. The older split layout "
+            "(observation.state 9 + observation.wrench + observation.reference_pose) is read too. Joint-space "
+            "sources: pass --urdf and --ee-frame."
         ),
     )
     p.add_argument("--repo-id", required=True, help="source dataset repo id (local or on the Hub)")

@@ -3,8 +3,9 @@
 Each attempt resets :class:`~lerobot_equicontact.envs.PegInHoleEnv` (seeded, the preset's
 platform pose, randomised start pose), runs :class:`~lerobot_equicontact.envs.ScriptedExpert` and
 records, per 30 Hz step ``t``, the observation ``o_t`` together with the action the expert
-commanded at ``o_t``: ``observation.state`` = ``agent_pos`` (world EE pose), ``observation.wrench``,
-``observation.reference_pose``, the wrist cameras, ``action`` = desired world pose + 6 gains.
+commanded at ``o_t``: ``observation.state`` (24) = ``[agent_pos (world EE pose), wrench,
+reference_pose]``, the wrist cameras, ``action`` = desired world pose + 6 gains — the features
+``lerobot-record`` writes on ``--robot.type=equicontact_sim`` (:func:`.record.world_features`).
 Only successful episodes are kept; the task string of the ``i``-th kept episode is
 ``prompt_for_episode(i, seed=seed)`` from the paper's prompt list. The dataset is written into a
 hidden temporary directory and moved to ``root`` only once finalized.

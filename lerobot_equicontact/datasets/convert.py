@@ -1,13 +1,18 @@
 """World-frame -> end-effector-frame LeRobotDataset converter (``lerobot-equicontact convert``).
 
-Reads a world-frame dataset (schema in :mod:`.schema`) and writes a **new** v3.0 dataset in which
+Reads a world-frame dataset (schema in :mod:`.schema`: ``observation.state`` 24 = pose, wrench,
+reference pose, located **by the names** in ``meta/info.json``; ``action`` = desired pose + 6
+gains, also by name, extra named columns such as ``gripper.cmd`` passed through) and writes a
+**new** v3.0 dataset in which
 
 * ``observation.state``     = ``[GCEV(g, g_ref), wrench]`` (12),
 * ``observation.ee_pose_in_ref`` = ``g_ref^-1 g`` as ``[p, rot6d]`` (9),
-* ``action``                = ``[pos_rotvec(g^-1 g_d), log10 K]`` (12, per-step convention),
+* ``action``                = ``[pos_rotvec(g^-1 g_d), log10 K]`` (12, per-step convention)
+  followed by the source action's extra columns, unchanged,
 
-``observation.reference_pose`` and ``observation.wrench`` are dropped (folded into the state),
-every other feature (cameras, extra vectors) is carried over unchanged. Only the frame-level
+every other feature (cameras, extra vectors) is carried over unchanged. The older *split* world
+layout (``observation.state`` 9 + ``observation.wrench`` 6 + ``observation.reference_pose`` 9)
+is read too; its wrench and reference features are folded into the state. Only the frame-level
 numbers are recomputed (:mod:`lerobot_equicontact.processors.frames`): the data parquet files are
 rewritten column-wise with pyarrow, per-episode and global stats are recomputed for the changed
 features with LeRobot's ``compute_episode_stats``/``aggregate_stats``, camera videos are copied
@@ -27,7 +32,7 @@ import logging
 import shutil
 import uuid
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -41,22 +46,17 @@ from . import schema
 logger = logging.getLogger(__name__)
 
 GCEV_NAMES = ["e_px", "e_py", "e_pz", "e_rx", "e_ry", "e_rz"]
-WRENCH_NAMES = ["fx", "fy", "fz", "mx", "my", "mz"]
-POSE9_NAMES = ["x", "y", "z", "r11", "r21", "r31", "r12", "r22", "r32"]
+WRENCH_NAMES = list(schema.WRENCH_NAMES)
+POSE9_NAMES = list(schema.POSE_NAMES)
 EE_ACTION_NAMES = ["x", "y", "z", "rx", "ry", "rz", "log_kp_x", "log_kp_y", "log_kp_z", "log_kr_x", "log_kr_y", "log_kr_z"]
 
-#: World features consumed by the conversion (and their expected trailing shape).
-REQUIRED_WORLD_FEATURES: dict[str, int] = {
+#: Features of the split (pre-unification) world layout and their expected shape.
+SPLIT_WORLD_FEATURES: dict[str, int] = {
     schema.STATE: schema.WORLD_POSE_DIM,
     schema.REFERENCE_POSE: schema.WORLD_POSE_DIM,
     schema.WRENCH: schema.WRENCH_DIM,
     schema.ACTION: schema.WORLD_ACTION_DIM,
 }
-
-
-class DatasetConversionError(ValueError):
-    """The source dataset cannot be converted; the message names the feature and the fix."""
-
 
 @dataclass
 class ConversionResult:
@@ -66,81 +66,190 @@ class ConversionResult:
     num_frames: int
 
 
-def ee_features(src_features: dict[str, dict]) -> dict[str, dict]:
-    """Feature spec of the converted dataset, given the source's (order kept, world keys replaced)."""
-    out: dict[str, dict] = {}
-    for key, ft in src_features.items():
-        if key in (schema.REFERENCE_POSE, schema.WRENCH):
-            continue
-        if key == schema.STATE:
-            if schema.WRENCH in src_features:
-                out[key] = {"dtype": "float32", "shape": [schema.EE_STATE_DIM], "names": GCEV_NAMES + WRENCH_NAMES}
-            else:  # GCEV only (sources without F/T, e.g. joint-space datasets of the pick stage)
-                out[key] = {"dtype": "float32", "shape": [schema.REL_POSE_DIM], "names": GCEV_NAMES}
-            out[schema.EE_POSE_IN_REF] = {"dtype": "float32", "shape": [schema.WORLD_POSE_DIM], "names": POSE9_NAMES}
-        elif key == schema.ACTION:
-            out[key] = {"dtype": "float32", "shape": [schema.EE_ACTION_DIM], "names": EE_ACTION_NAMES}
-        else:
-            out[key] = json.loads(json.dumps(ft))
-    return out
+class DatasetConversionError(schema.SchemaError):
+    """The source dataset cannot be converted; the message names the feature and the fix."""
 
 
-def validate_world_features(features: dict[str, dict], fps: int, expected_fps: int | None, require_wrench: bool = True) -> None:
-    """Raise :class:`DatasetConversionError` naming what is missing or malformed.
+@dataclass
+class WorldSource:
+    """Where the world parts of a source dataset are stored, found by :func:`world_source`.
 
-    ``require_wrench=False`` (joint-space sources) accepts a source without ``observation.wrench``;
-    its converted state is then the GCEV alone (6).
+    :meth:`columns` turns a data file (pyarrow table) into the parts ``pose`` (N, 9),
+    ``reference_pose`` (N, 9), ``wrench`` (N, 6; absent without F/T), ``action`` (N, 15) and
+    ``action_extra`` (N, k) (the columns named :attr:`extra_action_names`).
     """
-    required = dict(REQUIRED_WORLD_FEATURES)
-    if not require_wrench and schema.WRENCH not in features:
-        required.pop(schema.WRENCH)
+
+    layout: str  # "state24" (lerobot-record / collect) or "split" (observation.wrench, observation.reference_pose)
+    has_wrench: bool
+    extra_action_names: list[str]
+    #: source features that the converted dataset replaces or folds into its state
+    replaced: frozenset[str]
+    labels: dict[str, str]
+    state_index: dict[str, np.ndarray] = field(default_factory=dict)
+    state_dim: int = 0
+    action_index: np.ndarray = field(default_factory=lambda: np.arange(schema.WORLD_ACTION_DIM))
+    extra_action_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    action_dim: int = schema.WORLD_ACTION_DIM
+
+    def columns(self, table: Any) -> dict[str, np.ndarray]:
+        if self.layout == "state24":
+            state = _fixed_list_to_numpy(table.column(schema.STATE), self.state_dim, schema.STATE)
+            parts = {part: state[:, idx] for part, idx in self.state_index.items()}
+        else:
+            parts = {"pose": _fixed_list_to_numpy(table.column(schema.STATE), schema.WORLD_POSE_DIM, schema.STATE),
+                     "reference_pose": _fixed_list_to_numpy(table.column(schema.REFERENCE_POSE), schema.WORLD_POSE_DIM, schema.REFERENCE_POSE)}
+            if self.has_wrench:
+                parts["wrench"] = _fixed_list_to_numpy(table.column(schema.WRENCH), schema.WRENCH_DIM, schema.WRENCH)
+        action = _fixed_list_to_numpy(table.column(schema.ACTION), self.action_dim, schema.ACTION)
+        parts["action"] = action[:, self.action_index]
+        parts["action_extra"] = action[:, self.extra_action_index]
+        return parts
+
+    def from_split_columns(self, cols: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Parts from columns keyed like the split layout (``source_transform`` column functions)."""
+        action = np.asarray(cols[schema.ACTION])
+        parts = {"pose": cols[schema.STATE], "reference_pose": cols[schema.REFERENCE_POSE],
+                 "action": action[:, self.action_index], "action_extra": action[:, self.extra_action_index]}
+        if schema.WRENCH in cols:
+            parts["wrench"] = cols[schema.WRENCH]
+        return parts
+
+
+def world_source(features: dict[str, dict], require_wrench: bool = True) -> WorldSource:
+    """Locate the world parts of ``features`` by name; raise :class:`DatasetConversionError` naming
+    what is missing or malformed (and how to obtain a dataset that has it).
+
+    ``require_wrench=False`` (joint-space sources) accepts a split-layout source without
+    ``observation.wrench``; its converted state is then the GCEV alone (6).
+    """
     if schema.EE_POSE_IN_REF in features:
         raise DatasetConversionError(
             f"source has {schema.EE_POSE_IN_REF}: it is already converted to the end-effector frame "
             "(convert the original world-frame dataset instead)."
         )
-    missing = [k for k in required if k not in features]
-    if missing:
-        raise DatasetConversionError(
-            f"source dataset lacks the world-frame feature(s) {missing}. A world-frame EquiContact dataset "
-            f"needs {', '.join(f'{k} ({d})' for k, d in REQUIRED_WORLD_FEATURES.items())}; see "
-            "lerobot_equicontact/datasets/schema.py (joint-space datasets: pass --urdf and --ee-frame)."
-        )
-    for key, dim in required.items():
-        shape = tuple(features[key]["shape"])
-        if shape != (dim,):
+    for key in (schema.STATE, schema.ACTION):
+        if key not in features:
             raise DatasetConversionError(
-                f"{key}: expected shape ({dim},) in the world-frame schema, the source has {shape}."
-                + (" It looks already converted to the end-effector frame." if key == schema.STATE and shape == (12,) else "")
+                f"source dataset lacks the world-frame feature '{key}': a world-frame EquiContact dataset has "
+                f"{schema.STATE} ({schema.WORLD_STATE_DIM} named floats: pose, wrench, reference pose) and "
+                f"{schema.ACTION} ({schema.WORLD_ACTION_DIM}); {schema.HOW_TO_RECORD} "
+                "(joint-space datasets: pass --urdf and --ee-frame)."
             )
+    action_ft = features[schema.ACTION]
+    action_dim = int(tuple(action_ft["shape"])[0])
+    try:
+        action_index, extra = schema.action_part_indices(action_ft.get("names"), action_dim)
+    except schema.SchemaError as e:
+        raise DatasetConversionError(str(e)) from None
+    names = list(action_ft.get("names") or [])
+    extra_index = np.array([names.index(n) for n in extra], dtype=int)
+    common = dict(extra_action_names=extra, action_index=action_index, extra_action_index=extra_index, action_dim=action_dim)
+
+    state_ft = features[schema.STATE]
+    state_shape = tuple(state_ft["shape"])
+    if schema.WRENCH in features or schema.REFERENCE_POSE in features:  # the split layout
+        required = dict(SPLIT_WORLD_FEATURES)
+        required.pop(schema.ACTION)
+        if not require_wrench and schema.WRENCH not in features:
+            required.pop(schema.WRENCH)
+        missing = [k for k in required if k not in features]
+        if missing:
+            raise DatasetConversionError(
+                f"source dataset lacks the world-frame feature(s) {missing} of the split layout "
+                f"({', '.join(f'{k} ({d})' for k, d in SPLIT_WORLD_FEATURES.items())}); the current layout keeps "
+                f"them in one {schema.STATE} ({schema.WORLD_STATE_DIM}): {schema.HOW_TO_RECORD}."
+            )
+        for key, dim in required.items():
+            shape = tuple(features[key]["shape"])
+            if shape != (dim,):
+                raise DatasetConversionError(
+                    f"{key}: expected shape ({dim},) in the split world layout, the source has {shape}."
+                    + (" It looks already converted to the end-effector frame." if key == schema.STATE and shape == (12,) else "")
+                )
+        has_wrench = schema.WRENCH in features
+        return WorldSource("split", has_wrench, replaced=frozenset({schema.STATE, schema.ACTION, schema.WRENCH, schema.REFERENCE_POSE}),
+                           labels={"pose": schema.STATE, "reference_pose": schema.REFERENCE_POSE, "wrench": schema.WRENCH,
+                                   "action": schema.ACTION}, **common)
+    if len(state_shape) != 1:
+        raise DatasetConversionError(f"{schema.STATE}: expected a vector of {schema.WORLD_STATE_DIM} named floats, the source has shape {state_shape}.")
+    state_names = list(state_ft.get("names") or [])
+    if state_names and len(state_names) != state_shape[0]:
+        raise DatasetConversionError(f"{schema.STATE}: {len(state_names)} names for {state_shape[0]} values in meta/info.json.")
+    try:
+        idx = schema.state_part_indices(state_names)
+    except schema.SchemaError as e:
+        hint = " It looks already converted to the end-effector frame." if state_shape == (12,) else ""
+        raise DatasetConversionError(f"{e}{hint}") from None
+    labels = {part: f"{schema.STATE}[{names[0]}..{names[-1]}] ({part.replace('_', ' ')})" for part, names in schema.STATE_PARTS.items()}
+    labels["action"] = schema.ACTION
+    return WorldSource("state24", True, replaced=frozenset({schema.STATE, schema.ACTION}), labels=labels,
+                       state_index=idx, state_dim=state_shape[0], **common)
+
+
+def ee_features(src_features: dict[str, dict], source: WorldSource) -> dict[str, dict]:
+    """Feature spec of the converted dataset, given the source's (order kept, world keys replaced)."""
+    out: dict[str, dict] = {}
+    for key, ft in src_features.items():
+        if key == schema.STATE:
+            if source.has_wrench:
+                out[key] = {"dtype": "float32", "shape": [schema.EE_STATE_DIM], "names": GCEV_NAMES + WRENCH_NAMES}
+            else:  # GCEV only (sources without F/T, e.g. joint-space datasets of the pick stage)
+                out[key] = {"dtype": "float32", "shape": [schema.REL_POSE_DIM], "names": GCEV_NAMES}
+            out[schema.EE_POSE_IN_REF] = {"dtype": "float32", "shape": [schema.WORLD_POSE_DIM], "names": POSE9_NAMES}
+        elif key == schema.ACTION:
+            names = EE_ACTION_NAMES + list(source.extra_action_names)
+            out[key] = {"dtype": "float32", "shape": [len(names)], "names": names}
+        elif key in source.replaced:
+            continue
+        else:
+            out[key] = json.loads(json.dumps(ft))
+    return out
+
+
+def validate_world_features(features: dict[str, dict], fps: int, expected_fps: int | None, require_wrench: bool = True) -> WorldSource:
+    """:func:`world_source` plus the fps checks; returns the :class:`WorldSource`."""
+    source = world_source(features, require_wrench)
     if expected_fps is not None and fps != expected_fps:
         raise DatasetConversionError(f"fps: the source dataset runs at {fps} Hz, expected {expected_fps} Hz (pass expected_fps=None to accept it).")
     for key, ft in features.items():
         vfps = (ft.get("info") or {}).get("video.fps")
         if ft.get("dtype") == "video" and vfps is not None and int(round(vfps)) != int(fps):
             raise DatasetConversionError(f"{key}: video fps {vfps} differs from the dataset fps {fps}.")
+    return source
 
 
-def convert_arrays(columns: dict[str, np.ndarray], where: Callable[[int], str] = str) -> dict[str, np.ndarray]:
-    """Frame-wise conversion of stacked world columns ``{key: (N, d)}`` -> EE columns (float32).
-
-    ``where(i)`` names row ``i`` in error messages (episode and frame).
-    """
-    cols = {k: np.asarray(v, dtype=np.float64) for k, v in columns.items()}
-    for key, arr in cols.items():
+def check_world_parts(parts: dict[str, np.ndarray], labels: dict[str, str], where: Callable[[int], str] = str) -> None:
+    """Finite values, orthonormal rot6d, positive gains; errors name the part, episode and frame."""
+    for key, arr in parts.items():
+        if key == "action_extra" or arr.size == 0:
+            continue
         bad = ~np.all(np.isfinite(arr), axis=-1)
         if bad.any():
-            raise DatasetConversionError(f"{key}: NaN or Inf at {where(int(np.argmax(bad)))}; every pose, wrench and gain must be finite.")
-    for key in (schema.STATE, schema.REFERENCE_POSE):
-        _check_rot6d_rows(cols[key], key, where)
-    _check_rot6d_rows(cols[schema.ACTION][:, :9], f"{schema.ACTION}[:9] (desired pose)", where)
-    gains = cols[schema.ACTION][:, 9:]
+            raise DatasetConversionError(f"{labels.get(key, key)}: NaN or Inf at {where(int(np.argmax(bad)))}; every pose, wrench and gain must be finite.")
+    for key in ("pose", "reference_pose"):
+        _check_rot6d_rows(parts[key], labels.get(key, key), where)
+    action = labels.get("action", schema.ACTION)
+    _check_rot6d_rows(parts["action"][:, :9], f"{action}[:9] (desired pose)", where)
+    gains = parts["action"][:, 9:]
     if (gains <= 0).any():
         i = int(np.argmax((gains <= 0).any(-1)))
-        raise DatasetConversionError(f"{schema.ACTION}[9:] (admittance gains): non-positive stiffness at {where(i)}; gains are linear N/m, N*m/rad > 0.")
+        raise DatasetConversionError(f"{action}[9:] (admittance gains): non-positive stiffness at {where(i)}; gains are linear N/m, N*m/rad > 0.")
+
+
+def convert_arrays(parts: dict[str, np.ndarray], where: Callable[[int], str] = str,
+                   labels: dict[str, str] | None = None) -> dict[str, np.ndarray]:
+    """Frame-wise conversion of the world parts of :meth:`WorldSource.columns` -> EE columns (float32).
+
+    ``where(i)`` names row ``i`` in error messages (episode and frame); ``labels`` name the parts.
+    """
+    cols = {k: np.asarray(v, dtype=np.float64) for k, v in parts.items()}
+    check_world_parts(cols, labels or {}, where)
     with geo.checks_disabled():
-        state, ee_in_ref = frames.world_to_ee_observation(cols[schema.STATE], cols[schema.REFERENCE_POSE], cols.get(schema.WRENCH))
-        action = frames.world_to_ee_action(cols[schema.STATE], cols[schema.ACTION])
+        state, ee_in_ref = frames.world_to_ee_observation(cols["pose"], cols["reference_pose"], cols.get("wrench"))
+        action = frames.world_to_ee_action(cols["pose"], cols["action"])
+    extra = parts.get("action_extra")
+    if extra is not None and extra.shape[-1]:
+        action = np.concatenate([action, np.asarray(extra, dtype=np.float64)], axis=-1)
     return {
         schema.STATE: state.astype(np.float32),
         schema.EE_POSE_IN_REF: ee_in_ref.astype(np.float32),
@@ -196,11 +305,16 @@ def convert_dataset(
         raise DatasetConversionError("output root is the source root; the original must stay untouched.")
     src_features = dict(src.meta.features)
     if source_transform is not None:
-        world_feats, column_fn = source_transform(src.meta, src_root)
+        world_feats, split_column_fn = source_transform(src.meta, src_root)
+        source = validate_world_features(world_feats, src.meta.fps, expected_fps, require_wrench=False)
+
+        def column_fn(table):
+            return source.from_split_columns(split_column_fn(table))
     else:
-        world_feats, column_fn = src_features, _stored_world_columns
-    validate_world_features(world_feats, src.meta.fps, expected_fps, require_wrench=source_transform is None)
-    new_features = ee_features(src_features if source_transform is None else world_feats)
+        world_feats = src_features
+        source = validate_world_features(world_feats, src.meta.fps, expected_fps)
+        column_fn = source.columns
+    new_features = ee_features(world_feats, source)
 
     out_root.parent.mkdir(parents=True, exist_ok=True)
     tmp = out_root.parent / f".{out_root.name}.partial-{uuid.uuid4().hex[:8]}"
@@ -216,14 +330,14 @@ def convert_dataset(
             ep = table.column("episode_index").to_numpy()
             fi = table.column("frame_index").to_numpy()
             world = column_fn(table)
-            new_cols = convert_arrays(world, where=lambda i: f"episode {int(ep[i])}, frame {int(fi[i])}")
+            new_cols = convert_arrays(world, where=lambda i: f"episode {int(ep[i])}, frame {int(fi[i])}", labels=source.labels)
             dst = tmp / path.relative_to(src_root)
             dst.parent.mkdir(parents=True, exist_ok=True)
-            _write_data_file(table, new_cols, new_features, dst)
+            _write_data_file(table, new_cols, new_features, dst, source.replaced)
             episode_stats.update(_per_episode_stats(new_cols, ep, new_features))
             bar.update(len(ep))
         bar.close()
-        _rewrite_episodes_metadata(src_root, tmp, episode_stats, src_features, new_features)
+        _rewrite_episodes_metadata(src_root, tmp, episode_stats, source.replaced)
         _write_stats_and_info(src, tmp, episode_stats, new_features)
         check = LeRobotDataset(output_repo_id, root=tmp)
         if check.meta.total_frames != src.meta.total_frames or len(check) != len(src):
@@ -239,16 +353,12 @@ def convert_dataset(
     return ConversionResult(out_root, output_repo_id, src.meta.total_episodes, src.meta.total_frames)
 
 
-def _stored_world_columns(table: Any) -> dict[str, np.ndarray]:
-    return {key: _fixed_list_to_numpy(table.column(key), dim) for key, dim in REQUIRED_WORLD_FEATURES.items()}
-
-
-def _fixed_list_to_numpy(column: Any, dim: int) -> np.ndarray:
+def _fixed_list_to_numpy(column: Any, dim: int, key: str = "column") -> np.ndarray:
     """A pyarrow (fixed-size) list column -> ``(N, dim)`` numpy array, without Python loops."""
     arr = column.combine_chunks()
     values = arr.flatten().to_numpy(zero_copy_only=False)
     if values.size != len(arr) * dim:
-        raise DatasetConversionError(f"column has rows that are not {dim}-vectors.")
+        raise DatasetConversionError(f"{key}: has rows that are not {dim}-vectors.")
     return values.reshape(len(arr), dim)
 
 
@@ -266,7 +376,8 @@ def _copy_static_files(src_root: Path, dst: Path) -> None:
     shutil.copytree(src_root, dst, ignore=ignore)
 
 
-def _write_data_file(table: Any, new_cols: dict[str, np.ndarray], features: dict[str, dict], dst: Path) -> None:
+def _write_data_file(table: Any, new_cols: dict[str, np.ndarray], features: dict[str, dict], dst: Path,
+                     replaced: frozenset[str] = frozenset()) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -284,8 +395,9 @@ def _write_data_file(table: Any, new_cols: dict[str, np.ndarray], features: dict
     out = pa.Table.from_arrays(arrays, names=names)
     if hf_meta is not None:
         hf_feats = hf_meta["info"]["features"]
-        for key in (schema.REFERENCE_POSE, schema.WRENCH):
-            hf_feats.pop(key, None)
+        for key in replaced:
+            if key not in features:
+                hf_feats.pop(key, None)
         ordered = {}
         for key in names:
             if key in new_cols:
@@ -309,12 +421,12 @@ def _per_episode_stats(new_cols: dict[str, np.ndarray], episode_index: np.ndarra
     return out
 
 
-def _rewrite_episodes_metadata(src_root: Path, dst: Path, episode_stats: dict[int, dict], src_features: dict, new_features: dict) -> None:
+def _rewrite_episodes_metadata(src_root: Path, dst: Path, episode_stats: dict[int, dict], replaced: frozenset[str]) -> None:
     """Replace the per-episode stats columns of the changed features in ``meta/episodes``."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    stale = {schema.STATE, schema.ACTION, schema.REFERENCE_POSE, schema.WRENCH, schema.EE_POSE_IN_REF}
+    stale = set(replaced) | {schema.EE_POSE_IN_REF}
     for path in sorted((src_root / "meta" / "episodes").glob("*/*.parquet")):
         table = pq.read_table(path)
         keep = [n for n in table.column_names if not (n.startswith("stats/") and n.split("/")[1] in stale)]

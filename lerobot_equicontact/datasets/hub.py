@@ -6,9 +6,9 @@
   the project's description to the card (``dataset_description`` etc. of LeRobot's template) and
   tags, so a stranger can use the data correctly without this package.
 * :func:`pull_dataset` = ``LeRobotDataset(repo_id, root=..., revision=...)``.
-* :func:`dataset_card_text` states the frame conventions of the three layouts we write
-  (:func:`dataset_layout`): ``world`` (``collect``), ``ee`` (``convert``), ``recorded``
-  (``lerobot-record`` on ``equicontact_sim``, see ``robots/record_layout.py``).
+* :func:`dataset_card_text` states the frame conventions of the two layouts we write
+  (:func:`dataset_layout`): ``world`` (``collect``, and ``lerobot-record`` on ``equicontact_sim``:
+  the same features) and ``ee`` (``convert``).
 * :func:`add_hub_arguments` / :func:`push_from_args` for the ``collect``/``convert`` CLIs
   (``--push-to-hub``, ``--private``, ``--hub-tags``).
 
@@ -37,48 +37,60 @@ CITATION_BIBTEX = f"""@article{{seo2025equicontact,
   year   = {{2025}}
 }}"""
 
-LAYOUTS = ("world", "ee", "recorded")
+LAYOUTS = ("world", "ee")
 _ROT6D = "rot6d = the first two columns of R, `(r11, r21, r31, r12, r22, r32)`"
 _GAINS = "gains = 6 diagonal stiffnesses `(Kp_x, Kp_y, Kp_z, KR_x, KR_y, KR_z)` along the axes of the desired end-effector frame, N/m and N·m/rad"
 
 
 def dataset_layout(info: dict) -> str:
-    """``"world"``, ``"ee"`` or ``"recorded"`` from a ``meta/info.json`` dict; raises otherwise."""
+    """``"world"`` or ``"ee"`` from a ``meta/info.json`` dict; raises ``ValueError`` otherwise."""
     feats = info["features"]
 
     def dim(key):
         return tuple(feats[key]["shape"])[0] if key in feats else None
 
     state, action = dim(schema.STATE), dim(schema.ACTION)
-    if state == schema.WORLD_POSE_DIM and action == schema.WORLD_ACTION_DIM and schema.WRENCH in feats:
-        return "world"
     if action == schema.EE_ACTION_DIM and schema.EE_POSE_IN_REF in feats:
         return "ee"
-    if state == 24 and action == schema.WORLD_ACTION_DIM:
-        return "recorded"
+    if schema.WRENCH in feats or schema.REFERENCE_POSE in feats:
+        raise ValueError(
+            "this dataset has the older split world layout (observation.state 9, observation.wrench, "
+            "observation.reference_pose); `lerobot-equicontact convert` still reads it, but push the converted "
+            f"(end-effector) dataset or a dataset in the current layout: {schema.HOW_TO_RECORD}."
+        )
+    if state is not None and action is not None:
+        try:
+            schema.state_part_indices(feats[schema.STATE].get("names"))
+            schema.action_part_indices(feats[schema.ACTION].get("names"), action)
+            return "world"
+        except schema.SchemaError as e:
+            why = f" ({e})"
+    else:
+        why = ""
     raise ValueError(
         f"not an EquiContact dataset: observation.state dim {state}, action dim {action}, features "
-        f"{sorted(feats)}; expected the world (9/15), end-effector (12/12) or lerobot-record (24/15) layout "
-        "of lerobot_equicontact/datasets/schema.py."
+        f"{sorted(feats)}; expected the world ({schema.WORLD_STATE_DIM} named floats / {schema.WORLD_ACTION_DIM}) or "
+        f"end-effector (12/12) layout of lerobot_equicontact/datasets/schema.py{why}."
     )
 
 
-def _feature_table(layout: str, cameras: list[str]) -> str:
+def _feature_table(layout: str, cameras: list[str], action_names: list[str] | None = None) -> str:
+    extra = [n for n in (action_names or []) if n not in schema.ACTION_NAMES]
+    more = f"; then `{'`, `'.join(extra)}` (unchanged)" if extra else ""
     rows = {
         "world": [
-            ("observation.state", 9, f"measured end-effector (TCP) pose in the **world** frame, `[p (m), rot6d]`; {_ROT6D}"),
-            ("observation.wrench", 6, "force/torque `[f (N); m (N·m)]` at the TCP, expressed in the **end-effector** frame, gravity-compensated"),
-            ("observation.reference_pose", 9, "reference (hole) frame in the world, `[p, rot6d]`"),
-            ("action", 15, f"commanded **desired** pose in the world `[p, rot6d]` + 6 **linear** gains; {_GAINS}"),
-        ],
-        "recorded": [
-            ("observation.state", 24, "`[pose (9), wrench (6), reference pose (9)]` as in the world layout, concatenated by `lerobot-record` (names in meta/info.json); split with `lerobot_equicontact.robots.record_layout.split_recorded_state`"),
-            ("action", 15, f"commanded **desired** pose in the world `[p, rot6d]` + 6 **linear** gains; {_GAINS}"),
+            ("observation.state", schema.WORLD_STATE_DIM,
+             "named floats (names in meta/info.json): `x..r32` measured end-effector (TCP) pose in the **world** frame "
+             f"`[p (m), rot6d]`; {_ROT6D}; `fx..mz` force/torque `[f (N); m (N·m)]` at the TCP, expressed in the "
+             "**end-effector** frame, gravity-compensated; `ref_x..ref_r32` reference (hole) frame in the world, `[p, rot6d]`. "
+             "LeRobot's native recorder layout (`lerobot-record` writes the same)"),
+            ("action", schema.WORLD_ACTION_DIM + len(extra),
+             f"commanded **desired** pose in the world `[p, rot6d]` + 6 **linear** gains; {_GAINS}{more}"),
         ],
         "ee": [
             ("observation.state", 12, "`[GCEV(g, g_ref) (6), wrench (6)]`: geometric configuration error of the end-effector pose g w.r.t. the reference frame g_ref (left-invariant, no world pose), and the wrench in the **end-effector** frame"),
             ("observation.ee_pose_in_ref", 9, "`g_ref^-1 g` as `[p, rot6d]` (lets training re-draw reference noise per sample)"),
-            ("action", 12, f"`g^-1 g_d` (desired pose in the current **end-effector** frame) as `[p (m), rotvec (rad)]` + **log10** gains; {_GAINS} (decode with `10**x`)"),
+            ("action", 12 + len(extra), f"`g^-1 g_d` (desired pose in the current **end-effector** frame) as `[p (m), rotvec (rad)]` + **log10** gains; {_GAINS} (decode with `10**x`){more}"),
         ],
     }[layout]
     lines = ["| feature | dim | meaning |", "|---|---|---|"]
@@ -92,7 +104,12 @@ def dataset_card_text(info: dict, reference_source: str | None = None, reference
     """Markdown description of a dataset: layout, frames, units, gain encoding, reference source/noise."""
     layout = dataset_layout(info)
     cameras = [k[len(schema.IMAGE_PREFIX):] for k in info["features"] if k.startswith(schema.IMAGE_PREFIX)]
-    title = {"world": "world frame", "ee": "end-effector frame (left-invariant)", "recorded": "world frame, as recorded by lerobot-record"}[layout]
+    title = {"world": "world frame", "ee": "end-effector frame (left-invariant)"}[layout]
+    action_names = list(info["features"].get(schema.ACTION, {}).get("names") or [])
+    if layout == "ee":
+        from .convert import EE_ACTION_NAMES
+
+        action_names = [n for n in action_names if n not in EE_ACTION_NAMES]
     source = reference_source or "not stated by the writer"
     noise = reference_noise or ("none recorded; add it at training time" if layout == "ee" else "not stated by the writer")
     parts = [
@@ -100,7 +117,7 @@ def dataset_card_text(info: dict, reference_source: str | None = None, reference
         f"{info.get('total_frames', '?')} frames at {info.get('fps', schema.FPS)} Hz, robot type "
         f"`{info.get('robot_type')}`. Written by the `lerobot_equicontact` LeRobot plugin; reading it needs only "
         "LeRobot: `LeRobotDataset(repo_id)`.",
-        "### Features and conventions\n\n" + _feature_table(layout, cameras),
+        "### Features and conventions\n\n" + _feature_table(layout, cameras, action_names),
         "\n".join([
             "- Poses are homogeneous transforms `g = [[R, p], [0, 1]]` mapping the end-effector frame into its parent; "
             "twists and wrenches are ordered linear first.",

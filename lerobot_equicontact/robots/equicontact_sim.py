@@ -10,11 +10,13 @@ consistent (one frame is still exactly one simulated control step).
 Features (see :mod:`lerobot_equicontact.teleop.action_keys`):
 
 * ``observation_features``: 24 scalars (measured pose 9, wrench 6, reference pose 9) and one
-  ``(H, W, 3)`` image per camera; ``lerobot-record`` stores them as ``observation.state`` (24)
-  and ``observation.images.<camera>``. Split the state into the project's schema with
-  :func:`lerobot_equicontact.robots.record_layout.split_recorded_state`.
+  ``(H, W, 3)`` image per camera (:func:`lerobot_equicontact.datasets.schema.robot_observation_features`);
+  ``lerobot-record`` stores them as ``observation.state`` (24) and ``observation.images.<camera>``.
 * ``action_features``: the 15-dim world-frame action (desired pose ``[p, rot6d]`` + linear gains),
-  stored as ``action`` (15), the same as ``lerobot-equicontact collect``.
+  stored as ``action`` (15).
+
+A recording therefore has the project's world-frame schema, feature for feature the dataset
+``lerobot-equicontact collect`` writes; ``lerobot-equicontact convert`` reads it as is.
 
 Scene resets: on connect; when the teleoperator sends ``teleop.reset = 1`` (key ``z``); and when
 the record loop pauses longer than ``reset_on_pause_s`` (LeRobot saving the finished episode).
@@ -35,10 +37,10 @@ from lerobot.robots.robot import Robot
 from lerobot.utils.errors import DeviceAlreadyConnectedError, DeviceNotConnectedError
 
 from .. import geometry as geo
+from ..datasets import schema
 from ..teleop import feedback
 from ..teleop.action_keys import (
     ACTION_KEYS,
-    OBSERVATION_STATE_KEYS,
     POSE_KEYS,
     REFERENCE_KEYS,
     RESET_KEY,
@@ -83,14 +85,11 @@ class EquiContactSim(Robot):
     # ------------------------------------------------------------------ features
     @property
     def observation_features(self) -> dict:
-        feats: dict[str, Any] = dict.fromkeys(OBSERVATION_STATE_KEYS, float)
-        for cam in self.cameras.values():
-            feats[cam.name] = (cam.height, cam.width, 3)
-        return feats
+        return schema.robot_observation_features(tuple(self.cameras), (self.config.image_size, self.config.image_size))
 
     @property
     def action_features(self) -> dict:
-        return dict.fromkeys(ACTION_KEYS, float)
+        return schema.robot_action_features()
 
     @property
     def is_connected(self) -> bool:

@@ -2,16 +2,15 @@
 
 LeRobot's recorder stores ``robot.action_features`` as the dataset's ``action`` vector (names in
 ``meta/info.json``) and concatenates every scalar of ``robot.observation_features`` into
-``observation.state``. The names below therefore fix the column order of recorded datasets:
+``observation.state``. The names below therefore fix the column order of recorded datasets, which
+is the project's world-frame schema (``lerobot_equicontact.datasets.schema``, where the names are
+defined; ``lerobot-equicontact collect`` writes the same features):
 
 * action (15, :data:`ACTION_KEYS`): the desired end-effector pose in the **world** frame
   ``[p (m), rot6d]`` followed by the 6 **linear** stiffnesses ``(Kp xyz, KR xyz)`` along the
-  desired end-effector axes (``lerobot_equicontact.datasets.schema``, ``action``).
+  desired end-effector axes.
 * observation (24 scalars, :data:`OBSERVATION_STATE_KEYS`): measured pose (9), wrench in the
-  end-effector frame (6) and reference pose ``ref_*`` (9). The recorder packs them
-  into one ``observation.state`` (24); :func:`lerobot_equicontact.robots.record_layout.split_recorded_state`
-  splits it into the project's ``observation.state`` / ``observation.wrench`` /
-  ``observation.reference_pose``.
+  end-effector frame (6) and reference pose ``ref_*`` (9), stored as one ``observation.state`` (24).
 
 Teleoperators may add auxiliary keys (:data:`TELEOP_EXTRA_KEYS`): the recorder ignores keys that
 are not action features, and the robot reads them if it understands them.
@@ -23,15 +22,16 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-#: ``[p, rot6d]`` with rot6d = ``[R[:, 0], R[:, 1]]`` = ``(r11, r21, r31, r12, r22, r32)``; the same
-#: names as ``lerobot-equicontact collect`` writes (``datasets/record.py``).
-POSE_KEYS: tuple[str, ...] = ("x", "y", "z", "r11", "r21", "r31", "r12", "r22", "r32")
-GAIN_KEYS: tuple[str, ...] = ("kp_x", "kp_y", "kp_z", "kr_x", "kr_y", "kr_z")
-ACTION_KEYS: tuple[str, ...] = POSE_KEYS + GAIN_KEYS
+from ..datasets import schema
 
-WRENCH_KEYS: tuple[str, ...] = ("fx", "fy", "fz", "mx", "my", "mz")
-REFERENCE_KEYS: tuple[str, ...] = tuple(f"ref_{k}" for k in POSE_KEYS)
-OBSERVATION_STATE_KEYS: tuple[str, ...] = POSE_KEYS + WRENCH_KEYS + REFERENCE_KEYS
+#: ``[p, rot6d]`` with rot6d = ``[R[:, 0], R[:, 1]]`` = ``(r11, r21, r31, r12, r22, r32)``
+POSE_KEYS: tuple[str, ...] = schema.POSE_NAMES
+GAIN_KEYS: tuple[str, ...] = schema.GAIN_NAMES
+ACTION_KEYS: tuple[str, ...] = schema.ACTION_NAMES
+
+WRENCH_KEYS: tuple[str, ...] = schema.WRENCH_NAMES
+REFERENCE_KEYS: tuple[str, ...] = schema.REFERENCE_POSE_NAMES
+OBSERVATION_STATE_KEYS: tuple[str, ...] = schema.STATE_NAMES
 
 #: Gripper command in [0, 1] (0 open, 1 closed); robots without a gripper ignore it.
 GRIPPER_KEY = "gripper.cmd"
