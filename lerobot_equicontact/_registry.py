@@ -13,6 +13,7 @@ REGISTRATION_MODULES: list[str] = [
     "lerobot_equicontact.policies.gcompact.configuration_gcompact",
     "lerobot_equicontact.envs.configs",
     "lerobot_equicontact.processors.steps",
+    "lerobot_equicontact.processors.robot_processors",
     "lerobot_equicontact.teleop",
     "lerobot_equicontact.robots",
 ]

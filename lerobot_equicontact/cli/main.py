@@ -14,6 +14,8 @@ SUBCOMMAND_MODULES: list[str] = [
     "lerobot_equicontact.cli.info",
     "lerobot_equicontact.cli.convert",
     "lerobot_equicontact.cli.collect",
+    "lerobot_equicontact.cli.finish_recording",
+    "lerobot_equicontact.cli.rollout",
     "lerobot_equicontact.cli.demo",
     "lerobot_equicontact.cli.train_edf",
     "lerobot_equicontact.cli.benchmark",
@@ -42,7 +44,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if getattr(args, "passthrough", False):  # e.g. `rollout`: LeRobot's own flags, parsed by LeRobot's parser
+        args.lerobot_args = extra
+    elif extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
     if not getattr(args, "func", None):
         parser.print_help()
         return 0

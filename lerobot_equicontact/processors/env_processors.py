@@ -8,8 +8,10 @@ therefore caches the measured world pose of the current step, and the post-proce
 :class:`EEToWorldActionStep` holds a reference to that step (the same pairing LeRobot uses for its
 relative/absolute action steps). Both pipelines come from one call, so the pairing is per env.
 
-Real arms taking world-frame pose commands (``RobotProcessorPipeline``): see
-:func:`make_equicontact_robot_action_processor` and ``docs/datasets.md``.
+Real arms taking world-frame pose commands: LeRobot's robot loops pass named float dicts, handled
+by :mod:`.robot_processors` (``make_equicontact_robot_processors``, ``lerobot-equicontact
+rollout``); :func:`make_equicontact_robot_action_processor` is the tensor (batch) variant. See
+``docs/datasets.md``.
 """
 
 from __future__ import annotations
