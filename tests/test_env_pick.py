@@ -215,3 +215,38 @@ def test_arm_links_collide_with_table_and_board():
         assert "board" in link_contacts()
     finally:
         e.close()
+
+
+@pytest.mark.slow
+def test_collect_task_pick_writes_a_dataset_with_the_gripper_command(tmp_path):
+    """``lerobot-equicontact collect --task pick`` -> a loadable world-frame LeRobotDataset with a
+    16-column action whose last column is ``gripper.cmd`` (open, then closed); the EE converter
+    passes that column through unchanged (EE action 13)."""
+    import pandas as pd
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_equicontact.cli.main import main
+    from lerobot_equicontact.datasets import schema
+    from lerobot_equicontact.prompts import PIH_PICK_PROMPTS
+    from lerobot_equicontact.teleop.action_keys import GRIPPER_KEY
+
+    root = tmp_path / "pick_world"
+    assert main(["collect", "--task", "pick", "--output-repo-id", "local/pick_world", "--root", str(root),
+                 "--episodes", "1", "--variant", "floating", "--image-size", "32", "--seed", "2"]) == 0
+    ds = LeRobotDataset("local/pick_world", root=root)
+    feats = ds.meta.features
+    assert tuple(feats[schema.ACTION]["shape"]) == (16,) and feats[schema.ACTION]["names"][-1] == GRIPPER_KEY
+    item = ds[len(ds) - 1]
+    assert item[schema.ACTION].shape == (16,) and item["task"] in PIH_PICK_PROMPTS
+    df = pd.concat([pd.read_parquet(p) for p in sorted((root / "data").glob("*/*.parquet"))])
+    grip = np.stack(df[schema.ACTION].values)[:, -1]
+    assert grip[0] == 0.0 and grip[-1] == 1.0 and set(np.unique(grip)) == {0.0, 1.0}
+
+    out = tmp_path / "pick_ee"
+    assert main(["convert", "--repo-id", "local/pick_world", "--root", str(root), "--output-repo-id", "local/pick_ee",
+                 "--output-root", str(out)]) == 0
+    ee = LeRobotDataset("local/pick_ee", root=out)
+    assert tuple(ee.meta.features[schema.ACTION]["shape"]) == (13,)
+    assert ee.meta.features[schema.ACTION]["names"][-1] == GRIPPER_KEY
+    df_ee = pd.concat([pd.read_parquet(p) for p in sorted((out / "data").glob("*/*.parquet"))])
+    np.testing.assert_array_equal(np.stack(df_ee[schema.ACTION].values)[:, -1], grip)

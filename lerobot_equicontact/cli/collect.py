@@ -22,6 +22,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--episodes", type=int, required=True, help="number of successful episodes to keep")
     p.add_argument("--preset", default="flat_in_dist", help="platform preset (flat_in_dist, flat_ood, tilted_30, ...)")
     p.add_argument("--variant", default="arm", choices=["arm", "floating"], help="Panda arm or floating gripper")
+    p.add_argument("--task", default="insert", choices=["insert", "pick"],
+                   help="insert: the peg held in the hand goes into the hole (action 15); pick: grasp the free peg "
+                        "on the board and lift it (action 16, the last column is the gripper command gripper.cmd)")
     p.add_argument("--image-size", type=int, default=128, help="square wrist-camera resolution")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--reference", default="ground_truth", choices=["ground_truth", "noisy"],
@@ -42,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
         episodes=args.episodes,
         preset=args.preset,
         variant=args.variant,
+        task=args.task,
         image_size=args.image_size,
         seed=args.seed,
         reference=args.reference,

@@ -56,14 +56,22 @@ def collect_demonstrations(
     push_to_hub: bool = False,
     private: bool = False,
     progress: bool = True,
+    task: str = "insert",
 ) -> CollectionResult:
     """Record ``episodes`` successful expert demonstrations; raise if ``max_attempts`` run out.
 
     ``max_attempts`` defaults to ``2 * episodes + 5``. ``root`` must not exist yet.
+    ``task="pick"``: the pick task with :class:`~lerobot_equicontact.envs.ScriptedPickExpert`; the
+    action gets the gripper command as a 16th column named ``gripper.cmd`` and the episodes' task
+    strings come from the paper's picking prompts.
     """
     from tqdm import tqdm
 
-    from ..envs import PegInHoleEnv, ScriptedExpert
+    from ..envs import PegInHoleEnv, ScriptedExpert, ScriptedPickExpert
+    from ..teleop.action_keys import GRIPPER_KEY
+
+    if task not in ("insert", "pick"):
+        raise ValueError(f"task: expected 'insert' or 'pick', got {task!r}.")
 
     if episodes < 1:
         raise ValueError(f"episodes: expected >= 1, got {episodes}.")
@@ -80,14 +88,16 @@ def collect_demonstrations(
         reference=reference,
         max_episode_steps=max_episode_steps,
         render_mode=None,
+        task=task,
     )
-    expert = ScriptedExpert(env, seed=seed)
+    expert = ScriptedExpert(env, seed=seed) if task == "insert" else ScriptedPickExpert(env, seed=seed)
+    extra = {"extra_action_names": (GRIPPER_KEY,)} if task == "pick" else {}
     root.parent.mkdir(parents=True, exist_ok=True)
     tmp = root.parent / f".{root.name}.partial-{uuid.uuid4().hex[:8]}"
     failures: Counter = Counter()
     frames = attempts = 0
     try:
-        writer = WorldDatasetWriter(repo_id, tmp, cameras=cameras, image_size=image_size, robot_type=f"equicontact_pih_{variant}")
+        writer = WorldDatasetWriter(repo_id, tmp, cameras=cameras, image_size=image_size, robot_type=f"equicontact_pih_{variant}", **extra)
         bar = tqdm(total=episodes, desc=f"Collecting expert demonstrations ({preset}, {variant})", unit="episode", disable=not progress)
         while writer.num_episodes < episodes:
             if attempts >= max_attempts:
@@ -99,11 +109,11 @@ def collect_demonstrations(
             attempts += 1
             obs, info = env.reset(seed=episode_seed, options={"preset": preset})
             expert.reset(seed=episode_seed)
-            task = prompt_for_episode(writer.num_episodes, seed=seed)
+            prompt = prompt_for_episode(writer.num_episodes, "pih_pick" if task == "pick" else "pih_place", seed=seed)
             n = 0
             while True:
                 action = expert.act(obs)
-                writer.add_frame(obs["agent_pos"], obs["wrench"], obs["reference_pose"], action, obs.get("pixels", {}), task)
+                writer.add_frame(obs["agent_pos"], obs["wrench"], obs["reference_pose"], action, obs.get("pixels", {}), prompt)
                 n += 1
                 obs, _, terminated, truncated, info = env.step(action)
                 if terminated or truncated:
