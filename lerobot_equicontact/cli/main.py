@@ -14,7 +14,6 @@ SUBCOMMAND_MODULES: list[str] = [
     "lerobot_equicontact.cli.info",
     "lerobot_equicontact.cli.convert",
     "lerobot_equicontact.cli.collect",
-    "lerobot_equicontact.cli.finish_recording",
     "lerobot_equicontact.cli.rollout",
     "lerobot_equicontact.cli.demo",
     "lerobot_equicontact.cli.train_edf",
