@@ -135,9 +135,9 @@ def test_world_to_ee_to_world_round_trip_is_exact_and_keeps_extra_keys(rng, pipe
         obs, act = scene(rng)
         act[GRIPPER_KEY] = 1.0
         ee = teleop((dict(act), obs))
-        assert ee[GRIPPER_KEY] == 1.0 and not set(ACTION_KEYS[3:]) & set(ee)
+        assert list(ee) == EE_ACTION_NAMES + [GRIPPER_KEY] and ee[GRIPPER_KEY] == 1.0  # extras after, as convert
         back = robot_action((ee, obs))
-        assert set(back) == set(act)
+        assert list(back) == list(ACTION_KEYS) + [GRIPPER_KEY]
         np.testing.assert_allclose([back[k] for k in ACTION_KEYS], [act[k] for k in ACTION_KEYS], rtol=1e-10, atol=1e-12)
         again = teleop((back, obs))
         np.testing.assert_allclose([again[k] for k in EE_ACTION_NAMES], [ee[k] for k in EE_ACTION_NAMES], atol=1e-10)
@@ -183,6 +183,10 @@ def test_features_declare_the_ee_names_even_for_rollouts_filtered_input(pipeline
         assert feats["action"]["names"] == EE_ACTION_NAMES
         assert feats["observation.state"]["names"] == GCEV_NAMES + WRENCH_NAMES
         assert feats["observation.images.wrist_left"]["shape"] == (32, 32, 3)
+    # a robot with a gripper column: recorded as the 13th EE action column (convert's order)
+    feats = aggregate_pipeline_dataset_features(
+        teleop, create_initial_features(action=dict.fromkeys((*ACTION_KEYS, GRIPPER_KEY), float)))
+    assert feats["action"]["names"] == EE_ACTION_NAMES + [GRIPPER_KEY]
 
 
 # -- (c) bad input --------------------------------------------------------------------------------

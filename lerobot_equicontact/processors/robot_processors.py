@@ -193,8 +193,8 @@ class RobotEEToWorldActionStep(RobotActionProcessorStep):
             world = frames.ee_to_world_action(pose, a12)
         except ValueError as err:
             raise _reraise(step, "policy action (EE frame)", EE_ACTION_KEYS, err) from None
-        out = {k: v for k, v in action.items() if k not in EE_ACTION_KEYS}
-        out.update({k: float(v) for k, v in zip(WORLD_ACTION_KEYS, np.asarray(world), strict=True)})
+        out = {k: float(v) for k, v in zip(WORLD_ACTION_KEYS, np.asarray(world), strict=True)}
+        out.update({k: v for k, v in action.items() if k not in EE_ACTION_KEYS})  # extras after the 15
         return out
 
     def get_config(self) -> dict[str, Any]:
@@ -203,8 +203,8 @@ class RobotEEToWorldActionStep(RobotActionProcessorStep):
     def transform_features(
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
     ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        act = {k: v for k, v in features.get(PipelineFeatureType.ACTION, {}).items() if k not in EE_ACTION_KEYS}
-        act.update(dict.fromkeys(WORLD_ACTION_KEYS, float))
+        act = dict.fromkeys(WORLD_ACTION_KEYS, float)
+        act.update({k: v for k, v in features.get(PipelineFeatureType.ACTION, {}).items() if k not in EE_ACTION_KEYS})
         return {**features, PipelineFeatureType.ACTION: act}
 
 
@@ -235,8 +235,8 @@ class RobotWorldToEEActionStep(RobotActionProcessorStep):
             ee = frames.world_to_ee_action(pose, a15)
         except ValueError as err:
             raise _reraise(step, "world action", WORLD_ACTION_KEYS, err) from None
-        out = {k: v for k, v in action.items() if k not in WORLD_ACTION_KEYS}
-        out.update({k: float(v) for k, v in zip(EE_ACTION_KEYS, np.asarray(ee), strict=True)})
+        out = {k: float(v) for k, v in zip(EE_ACTION_KEYS, np.asarray(ee), strict=True)}
+        out.update({k: v for k, v in action.items() if k not in WORLD_ACTION_KEYS})  # extras after the 12, as convert
         return out
 
     def get_config(self) -> dict[str, Any]:
@@ -245,8 +245,8 @@ class RobotWorldToEEActionStep(RobotActionProcessorStep):
     def transform_features(
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
     ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        act = {k: v for k, v in features.get(PipelineFeatureType.ACTION, {}).items() if k not in WORLD_ACTION_KEYS}
-        act.update(dict.fromkeys(EE_ACTION_KEYS, float))
+        act = dict.fromkeys(EE_ACTION_KEYS, float)
+        act.update({k: v for k, v in features.get(PipelineFeatureType.ACTION, {}).items() if k not in WORLD_ACTION_KEYS})
         return {**features, PipelineFeatureType.ACTION: act}
 
 
