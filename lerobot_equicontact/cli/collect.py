@@ -29,6 +29,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--reference", default="ground_truth", choices=["ground_truth", "noisy"],
                    help="reference-frame provider recorded in observation.state ref_x..ref_r32 (noise is better added at training time)")
+    p.add_argument("--execution-noise", type=float, nargs=2, metavar=("POS_MM", "ROT_DEG"), default=None,
+                   help="DART noise on the executed command (std per axis, mm and deg; the label stays the "
+                        "expert's clean command); default 0.8 1.5, '0 0' to execute the expert exactly")
     p.add_argument("--max-episode-steps", type=int, default=300)
     p.add_argument("--max-attempts", type=int, default=None, help="give up after this many attempts (default 2N+5)")
     p.add_argument("--push-to-hub", action="store_true")
@@ -51,6 +54,8 @@ def run(args: argparse.Namespace) -> int:
         reference=args.reference,
         max_episode_steps=args.max_episode_steps,
         max_attempts=args.max_attempts,
+        **({} if args.execution_noise is None else
+           {"execution_noise": (args.execution_noise[0] / 1000.0, args.execution_noise[1])}),
         push_to_hub=args.push_to_hub,
         private=args.private,
     )

@@ -6,7 +6,10 @@ records, per 30 Hz step ``t``, the observation ``o_t`` together with the action 
 commanded at ``o_t``: ``observation.state`` (24) = ``[agent_pos (world EE pose), wrench,
 reference_pose]``, the wrist cameras, ``action`` = desired world pose + 6 gains — the features
 ``lerobot-record`` writes on ``--robot.type=equicontact_sim`` (:func:`.record.world_features`).
-Only successful episodes are kept; the task string of the ``i``-th kept episode is
+The env executes the expert's command perturbed by :class:`~lerobot_equicontact.envs.execution_noise.ExecutionNoise`
+(DART; ``execution_noise`` = (position std in m, rotation std in deg), default
+:data:`DEFAULT_EXECUTION_NOISE`) while the dataset stores the clean command, so the data shows the
+expert correcting errors (what a policy with relative actions needs). Only successful episodes are kept; the task string of the ``i``-th kept episode is
 ``prompt_for_episode(i, seed=seed)`` from the paper's prompt list. The dataset is written into a
 hidden temporary directory and moved to ``root`` only once finalized.
 """
@@ -23,6 +26,10 @@ from pathlib import Path
 from ..prompts import prompt_for_episode
 from . import schema
 from .record import WorldDatasetWriter
+
+#: DART execution noise of ``collect`` (position std in m, rotation std in deg per axis); measured
+#: on the benchmark's budget: G-CompACT 0/2 -> 3/5 in distribution (docs/policy.md, "Diagnosis").
+DEFAULT_EXECUTION_NOISE: tuple[float, float] = (0.0008, 1.5)
 
 logger = logging.getLogger(__name__)
 
@@ -57,6 +64,7 @@ def collect_demonstrations(
     private: bool = False,
     progress: bool = True,
     task: str = "insert",
+    execution_noise: tuple[float, float] = DEFAULT_EXECUTION_NOISE,
 ) -> CollectionResult:
     """Record ``episodes`` successful expert demonstrations; raise if ``max_attempts`` run out.
 
@@ -78,6 +86,9 @@ def collect_demonstrations(
     root = Path(root)
     if root.exists():
         raise FileExistsError(f"root {root} already exists; choose a new --root (LeRobot writes a fresh dataset).")
+    from ..envs.execution_noise import ExecutionNoise
+
+    noise = ExecutionNoise(position_std=execution_noise[0], rotation_std_deg=execution_noise[1])
     max_attempts = int(max_attempts) if max_attempts is not None else 2 * episodes + 5
     env = PegInHoleEnv(
         variant=variant,
@@ -109,13 +120,15 @@ def collect_demonstrations(
             attempts += 1
             obs, info = env.reset(seed=episode_seed, options={"preset": preset})
             expert.reset(seed=episode_seed)
+            noise.reset(seed=episode_seed)
             prompt = prompt_for_episode(writer.num_episodes, "pih_pick" if task == "pick" else "pih_place", seed=seed)
             n = 0
             while True:
                 action = expert.act(obs)
                 writer.add_frame(obs["agent_pos"], obs["wrench"], obs["reference_pose"], action, obs.get("pixels", {}), prompt)
                 n += 1
-                obs, _, terminated, truncated, info = env.step(action)
+                # DART: the env executes a perturbed command, the dataset keeps the expert's label
+                obs, _, terminated, truncated, info = env.step(noise.perturb(action))
                 if terminated or truncated:
                     break
             if info.get("is_success"):
