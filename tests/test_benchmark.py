@@ -145,3 +145,24 @@ def test_benchmark_command_end_to_end(tmp_path):
     assert (out / "train" / "compact" / "checkpoints" / "last" / "pretrained_model" / "model.safetensors").stat().st_mtime == mtime
     with pytest.raises(SystemExit, match="unknown row"):
         main(["benchmark", "--budget", "tiny", "--output-dir", str(out), "--rows", "nope:flat_ood"])
+
+
+def test_benchmark_perception_rows_run_the_full_pipeline(tmp_path):
+    """The Diff-EDF rows train the estimator with ``train-edf`` and evaluate with ``--env.reference=diffedf:<ckpt>``;
+    the registration row estimates from point clouds. Tiny budget: the numbers mean nothing, the wiring does."""
+    from lerobot_equicontact.cli.main import main
+
+    out, results = tmp_path / "bench", tmp_path / "results"
+    rows = ["equicontact_diffedf:flat_ood", "equicontact_registration:tilted_30"]
+    assert main(["benchmark", "--budget", "tiny", "--output-dir", str(out), "--results-dir", str(results),
+                 "--rows", *rows, "--eval-episodes", "1", "--no-force-profile", "--jobs", "1"]) == 0
+    edf = out / "train" / "diffedf"
+    assert (edf / "model.safetensors").exists() and (edf / "config.json").exists()
+    report = (results / "results.md").read_text()
+    assert f"--env.reference=diffedf:{edf}" in report and "--env.reference=registration" in report
+    assert "train-edf --output-dir" in report
+    # the G-CompACT of the CPU budgets trains without reference-noise augmentation, and says so
+    assert "--policy.reference_noise=false" in report and "WITHOUT reference-noise augmentation" in report
+    for key in ("equicontact_diffedf__flat_ood", "equicontact_registration__tilted_30"):
+        info = json.loads((out / "eval" / key / "eval_info.json").read_text())
+        assert info["overall"]["n_episodes"] == 1

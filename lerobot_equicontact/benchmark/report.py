@@ -92,13 +92,17 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_name: str |
             lines.append(f"| {prof['name']} | {s['successes']} / {s['episodes']} | {s['peak_fz']:.1f} | {s['mean_fz_contact']:.1f} |")
     lines += ["", "## Protocol and budget", "",
               f"* Demonstrations: {plan.episodes} scripted-expert episodes on `flat_in_dist` (start poses randomized), "
-              f"{b.variant} variant, two {b.image_size}x{b.image_size} wrist cameras, seed {plan.seed}; the same world "
+              f"{b.variant} variant, two {b.image_size}x{b.image_size} wrist cameras, seed {plan.seed}, DART execution "
+              "noise (the env executes the expert's command perturbed, std 0.8 mm / 1.5 deg per axis, the dataset "
+              "stores the clean command); the same world "
               "dataset feeds every method through its view (`convert --target ee|world_pose|world_pose_wrench`).",
               f"* Training: `lerobot-train`, {plan.train_steps} steps, batch {plan.batch_size}, seed {plan.seed}, same "
               "transformer for every method (" + ", ".join(f"{k}={v}" for k, v in b.model.items()) +
               "), ResNet-18 trunk from random init (no downloadable weights), temporal ensembling 0.01, "
-              "one prediction per 30 Hz step. ACT baselines: LeRobot's `act`; EquiContact: `gcompact` with "
-              "reference-noise augmentation (+-20 mm, +-8 deg per axis).",
+              "one prediction per 30 Hz step. ACT baselines: LeRobot's `act`; EquiContact: `gcompact` " +
+              ("with reference-noise augmentation (+-20 mm, +-8 deg per axis)." if b.reference_noise else
+               "WITHOUT reference-noise augmentation (`--policy.reference_noise=false`: at this budget the "
+               "untrained wrist cameras cannot replace the GCEV for the last millimetres, see docs/policy.md)."),
               f"* Evaluation: `lerobot-eval`, {plan.eval_episodes} episodes per row, episode i of every row uses env "
               f"seed {plan.eval_seed}+i (same platform poses and start poses across methods), "
               f"`--env.clip_actions=true` for every method.",
@@ -106,9 +110,11 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_name: str |
               f"+-{DIFFEDF_LIKE_POSITION_NOISE * 1000:.1f} mm and +-{DIFFEDF_LIKE_ROTATION_NOISE_DEG:.1f} deg "
               "(per-axis RMS = a/sqrt(3) = 10 mm and 10 deg, the middle of the paper's Diff-EDF RMSE range "
               "6-14 mm, 4-16 deg); drawn once per episode by the env's `NoisyGroundTruthReference`.",
-              "* Diff-EDF provider rows (full pipeline): not run by this command; the reference frames above are "
-              "ground truth, exact or perturbed by Diff-EDF-sized noise. The provider's own accuracy on the env's "
-              "scenes is measured in docs/benchmarks.md (\"Reference-frame providers\").", ""]
+              f"* Perception rows: \"point-cloud registration\" = `--env.reference=registration` (PCA + ICP on the "
+              f"env's segmented depth clouds, once per episode); \"Diff-EDF, full pipeline\" = "
+              f"`--env.reference=diffedf:<ckpt>`, the checkpoint trained by `train-edf` ({b.edf_scenes} simulated "
+              f"scenes, {b.edf_steps} steps, seed {plan.seed}) in this run. Provider accuracy on the env's scenes: "
+              "docs/benchmarks.md (\"Reference-frame providers\").", ""]
     lines += ["## Cost", "", f"Machine: {_machine()}.", "",
               "| stage | wall (s) | CPU (s) |", "|---|---:|---:|"]
     tw = tc = 0.0

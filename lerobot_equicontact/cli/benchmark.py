@@ -52,6 +52,12 @@ class Budget:
     episode_length: int | None = None  # None: the env's default (300 steps = 10 s)
     force_episodes: int = 3
     eval_batch_size: int = 2
+    #: G-CompACT's training-time reference-noise augmentation (the paper's +-20 mm, +-8 deg). Off in
+    #: the CPU budgets: with wrist cameras trained from scratch for ~1000 steps the policy cannot
+    #: localize the hole from vision, and with the noise on it scores 0 everywhere (docs/policy.md).
+    reference_noise: bool = True
+    edf_steps: int = 1500  # Diff-EDF training steps (``train-edf``) for the full-pipeline rows
+    edf_scenes: int = 20
     note: str = ""
 
 
@@ -64,9 +70,9 @@ TINY_MODEL = {"dim_model": 32, "dim_feedforward": 64, "n_encoder_layers": 1, "n_
 
 BUDGETS: dict[str, Budget] = {
     "tiny": Budget(2, 2, 2, 1, 32, "floating", TINY_MODEL, episode_length=15, force_episodes=1, eval_batch_size=1,
-                   note="smoke test only: the numbers mean nothing"),
+                   reference_noise=False, edf_steps=2, edf_scenes=2, note="smoke test only: the numbers mean nothing"),
     "small": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
-                    note="the default: about an hour on a 2-core CPU (--jobs 2)"),
+                    reference_noise=False, note="the default: about an hour on a 2-core CPU (--jobs 2)"),
     "full": Budget(100, 30000, 16, 20, 128, "arm", PAPER_MODEL, force_episodes=5, eval_batch_size=10,
                    note="for a GPU machine (--device cuda): the 7-DoF arm, paper-size transformer"),
 }
@@ -115,6 +121,9 @@ _NOISY = ("--env.policy_frame=ee", "--env.reference=noisy",
           f"--env.reference_position_noise={DIFFEDF_LIKE_POSITION_NOISE}",
           f"--env.reference_rotation_noise_deg={DIFFEDF_LIKE_ROTATION_NOISE_DEG}")
 _GT = ("--env.policy_frame=ee", "--env.reference=ground_truth")
+_REGISTRATION = ("--env.policy_frame=ee", "--env.reference=registration")
+#: The Diff-EDF rows get ``--env.reference=diffedf:<checkpoint of the train-edf stage>`` at run time.
+_DIFFEDF = ("--env.policy_frame=ee",)
 _EQ_OBS, _EQ_ACT = "[GCEV, FT]", "[Relative Pose, Gains]"
 
 ROWS: tuple[Row, ...] = (
@@ -134,6 +143,12 @@ ROWS: tuple[Row, ...] = (
         "flat_ood", _GT, "benchmark", "-"),
     Row("equicontact_gt", "EquiContact (reference: exact ground truth)", "equicontact", _EQ_OBS, _EQ_ACT,
         "tilted_30", _GT, "benchmark", "-"),
+    Row("equicontact_registration", "EquiContact (reference: point-cloud registration)", "equicontact", _EQ_OBS, _EQ_ACT,
+        "tilted_30", _REGISTRATION, "benchmark", "-"),
+    Row("equicontact_diffedf", "EquiContact (reference: Diff-EDF, full pipeline)", "equicontact", _EQ_OBS, _EQ_ACT,
+        "flat_ood", _DIFFEDF, "benchmark", "20 / 20"),
+    Row("equicontact_diffedf", "EquiContact (reference: Diff-EDF, full pipeline)", "equicontact", _EQ_OBS, _EQ_ACT,
+        "tilted_30", _DIFFEDF, "benchmark", "19 / 20"),
     Row("equicontact_gt", "EquiContact (ground truth)", "equicontact", _EQ_OBS, _EQ_ACT, "y45", _GT, "extreme", "10 / 10"),
     Row("equicontact_gt", "EquiContact (ground truth)", "equicontact", _EQ_OBS, _EQ_ACT, "x90", _GT, "extreme", "9 / 10"),
     Row("equicontact_gt", "EquiContact (ground truth)", "equicontact", _EQ_OBS, _EQ_ACT, "x135", _GT, "extreme", "10 / 10"),
@@ -240,6 +255,8 @@ def run(args: argparse.Namespace) -> int:
     save_timings()
     ckpts, eval_dirs = _train_and_evaluate(plan, methods, views)
     plan.commands += [_format(_train_cmd(plan, METHODS[m], views[m], plan.out / "train" / m)) for m in methods]
+    if any(r.key == DIFFEDF_ROW for r in plan.rows):
+        plan.commands.append(_format(_train_edf_cmd(plan)))
     save_timings()
 
     from ..benchmark.report import EvalResult, write_outputs
@@ -287,7 +304,14 @@ def _train_and_evaluate(plan: _Plan, methods: list[str], views: dict[str, Path])
 
     with ThreadPoolExecutor(max_workers=plan.jobs) as pool:
         trains = {m: pool.submit(_train, plan, METHODS[m], views[m]) for m in methods}
-        evals = [pool.submit(lambda r=r: _evaluate(plan, r, trains[r.method].result())) for r in plan.rows]
+        edf = pool.submit(_train_edf, plan) if any(r.key == DIFFEDF_ROW for r in plan.rows) else None
+
+        def evaluate(r: Row) -> Path:
+            if r.key == DIFFEDF_ROW:
+                edf.result()
+            return _evaluate(plan, r, trains[r.method].result())
+
+        evals = [pool.submit(evaluate, r) for r in plan.rows]
         ckpts = {m: f.result() for m, f in trains.items()}
         eval_dirs = [f.result() for f in evals]
     return ckpts, eval_dirs
@@ -358,6 +382,8 @@ def _train_cmd(plan: _Plan, method: Method, dataset: Path, train_dir: Path) -> l
            "--policy.pretrained_backbone_weights=null"]
     if method.policy_type == "gcompact":
         cmd.append("--policy.text_encoder=null")
+        if not plan.budget.reference_noise:
+            cmd.append("--policy.reference_noise=false")
     cmd += [f"--policy.{k}={v}" for k, v in m.items()]
     cmd += ["--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=0.01",
             f"--steps={plan.train_steps}", f"--batch_size={plan.batch_size}", "--num_workers=0",
@@ -376,6 +402,28 @@ def _train(plan: _Plan, method: Method, dataset: Path) -> Path:
     return ckpt
 
 
+DIFFEDF_ROW = "equicontact_diffedf"
+
+
+def _edf_dir(plan: _Plan) -> Path:
+    return plan.out / "train" / "diffedf"
+
+
+def _train_edf_cmd(plan: _Plan) -> list[str]:
+    return [_bin("lerobot-equicontact"), "train-edf", "--output-dir", str(_edf_dir(plan)),
+            "--num-scenes", str(plan.budget.edf_scenes), "--steps", str(plan.budget.edf_steps),
+            "--seed", str(plan.seed)]
+
+
+def _train_edf(plan: _Plan) -> Path:
+    """The Diff-EDF reference-frame estimator of the full-pipeline rows (``train-edf``)."""
+    out = _edf_dir(plan)
+    if not (out / "model.safetensors").exists():
+        shutil.rmtree(out, ignore_errors=True)
+        _stage(plan, "train diffedf", _train_edf_cmd(plan))
+    return out
+
+
 def _env_kwargs(plan: _Plan) -> dict:
     kw = {"variant": plan.budget.variant, "image_size": plan.budget.image_size, "clip_actions": True}
     if plan.budget.episode_length:
@@ -387,6 +435,7 @@ def _eval_cmd(plan: _Plan, row: Row, ckpt: Path, eval_dir: Path) -> list[str]:
     env = [f"--env.{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in _env_kwargs(plan).items()]
     return [_bin("lerobot-eval"), f"--policy.path={ckpt}", f"--policy.device={plan.device}",
             "--env.type=equicontact_pih", f"--env.preset={row.scenario}", *env, *row.env_flags,
+            *([f"--env.reference=diffedf:{_edf_dir(plan)}"] if row.key == DIFFEDF_ROW else []),
             f"--eval.n_episodes={plan.eval_episodes}",
             f"--eval.batch_size={min(plan.budget.eval_batch_size, plan.eval_episodes)}",
             f"--seed={plan.eval_seed}", f"--output_dir={eval_dir}"]
