@@ -28,7 +28,7 @@ from . import schema
 from .record import WorldDatasetWriter
 
 #: DART execution noise of ``collect`` (position std in m, rotation std in deg per axis); measured
-#: on the benchmark's budget: G-CompACT 0/2 -> 3/5 in distribution (docs/policy.md, "Diagnosis").
+#: on the benchmark's budget: G-CompACT 1/5 -> 3/5 on unseen platform poses (docs/policy.md, "Diagnosis").
 DEFAULT_EXECUTION_NOISE: tuple[float, float] = (0.0008, 1.5)
 
 logger = logging.getLogger(__name__)
