@@ -42,6 +42,20 @@ JAM_BACKOFF = 0.004  # m
 JAM_RECOVER_S = 0.4
 
 
+def step_towards(cmd: np.ndarray, goal: np.ndarray, max_step: float, max_angle: float) -> np.ndarray:
+    """The pose ``max_step`` (m) and ``max_angle`` (rad) closer to ``goal`` than ``cmd`` (or ``goal``
+    itself when it is closer): a straight line in position, the geodesic in rotation."""
+    dp = goal[:3, 3] - cmd[:3, 3]
+    n = np.linalg.norm(dp)
+    p = goal[:3, 3] if n <= max_step else cmd[:3, 3] + dp * (max_step / n)
+    with geo.checks_disabled():
+        w = geo.so3_log(cmd[:3, :3].T @ goal[:3, :3])
+        a = np.linalg.norm(w)
+        if a > max_angle:
+            w = w * (max_angle / a)
+        return geo.make_pose(cmd[:3, :3] @ geo.so3_exp(w), p)
+
+
 class ScriptedExpert:
     """``expert = ScriptedExpert(env.unwrapped); expert.reset(); action = expert.act(obs)``."""
 
@@ -71,19 +85,7 @@ class ScriptedExpert:
         self._jam_depth = 0.0
 
     def _move_towards(self, goal: np.ndarray, speed: float, ang_speed: float) -> None:
-        c = self._cmd
-        dp = goal[:3, 3] - c[:3, 3]
-        n = np.linalg.norm(dp)
-        step = speed * self.dt
-        p = goal[:3, 3] if n <= step else c[:3, 3] + dp * (step / n)
-        with geo.checks_disabled():
-            w = geo.so3_log(c[:3, :3].T @ goal[:3, :3])
-            a = np.linalg.norm(w)
-            max_a = ang_speed * self.dt
-            if a > max_a:
-                w = w * (max_a / a)
-            R = c[:3, :3] @ geo.so3_exp(w)
-        self._cmd = geo.make_pose(R, p)
+        self._cmd = step_towards(self._cmd, goal, speed * self.dt, ang_speed * self.dt)
 
     def act(self, obs=None) -> np.ndarray:
         env = self.env

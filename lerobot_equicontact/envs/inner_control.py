@@ -89,18 +89,29 @@ class OperationalSpaceController:
         return self._jac @ data.qvel
 
     def torques(self, data, g_target: np.ndarray, twist_ff_world: np.ndarray | None = None) -> np.ndarray:
-        if self.dofs is not None:
-            return self._torques_subset(data, g_target, twist_ff_world)
+        """Joint torques tracking ``g_target`` (with the feed-forward world twist, if given).
+
+        With ``dofs`` set (e.g. a gripper or a free peg share the model) the same law runs on the
+        robot's block of the Jacobian and mass matrix, and the other dofs get no torque from here.
+        """
         mj, m = self.mj, self.model
-        J, M = self._jac, self._M
-        mj.mj_jacSite(m, data, J[:3], J[3:], self.site_id)
-        full_inertia(mj, m, data, M)
+        mj.mj_jacSite(m, data, self._jac[:3], self._jac[3:], self.site_id)
+        full_inertia(mj, m, data, self._M)
+        mj.mj_jacDot(m, data, self._jacdot[:3], self._jacdot[3:], data.site_xpos[self.site_id], self._body_id)
+        if self.dofs is None:
+            J, M, Jdot, qvel = self._jac, self._M, self._jacdot, data.qvel
+            bias, passive, q, eye = data.qfrc_bias, data.qfrc_passive, data.qpos, self._eye
+        else:
+            idx = self.dofs
+            J, M, Jdot, qvel = self._jac[:, idx], self._M[np.ix_(idx, idx)], self._jacdot[:, idx], data.qvel[idx]
+            bias, passive = data.qfrc_bias[idx], data.qfrc_passive[idx]
+            q, eye = data.qpos[self.qpos_index], self._eye_r
         R = data.site_xmat[self.site_id].reshape(3, 3)
         p = data.site_xpos[self.site_id]
         with geo.checks_disabled():
             e_r = geo.so3_log(g_target[:3, :3] @ R.T)
         e = np.concatenate([g_target[:3, 3] - p, e_r])
-        v = J @ data.qvel
+        v = J @ qvel
         v_err = -v if twist_ff_world is None else twist_ff_world - v
         MinvJt = np.linalg.solve(M, J.T)
         Lam_inv = J @ MinvJt
@@ -111,47 +122,13 @@ class OperationalSpaceController:
         except np.linalg.LinAlgError:  # (near) singular arm: damp the task-space inertia
             Lam = np.linalg.pinv(Lam_inv, rcond=1e-4)
         # task-space bias: subtract Jdot qdot so the commanded acceleration is the task's own
-        mj.mj_jacDot(m, data, self._jacdot[:3], self._jacdot[3:], data.site_xpos[self.site_id], self._body_id)
-        F = Lam @ (self._kp * e + self._kd * v_err - self._jacdot @ data.qvel)
+        F = Lam @ (self._kp * e + self._kd * v_err - Jdot @ qvel)
         # cancel gravity/Coriolis and the joints' passive damping, so that the task-space dynamics
         # do not depend on the arm's configuration (equivariance up to null-space/torque limits)
-        tau = J.T @ F + data.qfrc_bias - data.qfrc_passive
+        tau = J.T @ F + bias - passive
         if self.posture:
-            dq = self.q0 - data.qpos
-            a_null = self.gains.kp_null * dq - self._kd_null * data.qvel
-            NT = self._eye - J.T @ Lam @ MinvJt.T
-            tau = tau + NT @ (M @ a_null)
-        return tau
-
-    def _torques_subset(self, data, g_target, twist_ff_world):
-        """:meth:`torques` restricted to the robot's dofs (same law on the robot's block of M)."""
-        mj, m, idx = self.mj, self.model, self.dofs
-        mj.mj_jacSite(m, data, self._jac[:3], self._jac[3:], self.site_id)
-        full_inertia(mj, m, data, self._M)
-        J, M = self._jac[:, idx], self._M[np.ix_(idx, idx)]
-        R = data.site_xmat[self.site_id].reshape(3, 3)
-        p = data.site_xpos[self.site_id]
-        with geo.checks_disabled():
-            e_r = geo.so3_log(g_target[:3, :3] @ R.T)
-        e = np.concatenate([g_target[:3, 3] - p, e_r])
-        qvel = data.qvel[idx]
-        v = J @ qvel
-        v_err = -v if twist_ff_world is None else twist_ff_world - v
-        MinvJt = np.linalg.solve(M, J.T)
-        Lam_inv = J @ MinvJt
-        try:
-            Lam = np.linalg.inv(Lam_inv)
-            if not np.isfinite(Lam).all() or np.abs(Lam).max() > 1e6:
-                raise np.linalg.LinAlgError
-        except np.linalg.LinAlgError:
-            Lam = np.linalg.pinv(Lam_inv, rcond=1e-4)
-        mj.mj_jacDot(m, data, self._jacdot[:3], self._jacdot[3:], data.site_xpos[self.site_id], self._body_id)
-        F = Lam @ (self._kp * e + self._kd * v_err - self._jacdot[:, idx] @ qvel)
-        tau = J.T @ F + data.qfrc_bias[idx] - data.qfrc_passive[idx]
-        if self.posture:
-            dq = self.q0 - data.qpos[self.qpos_index]
-            a_null = self.gains.kp_null * dq - self._kd_null * qvel
-            NT = self._eye_r - J.T @ Lam @ MinvJt.T
+            a_null = self.gains.kp_null * (self.q0 - q) - self._kd_null * qvel
+            NT = eye - J.T @ Lam @ MinvJt.T
             tau = tau + NT @ (M @ a_null)
         return tau
 

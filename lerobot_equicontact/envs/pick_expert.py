@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import geometry as geo
 from ..control import GainMode, gains_for
+from .expert import step_towards
 
 PRE_GRASP = 0.07  # m above the grasp pose (TCP), the open fingertips ~3 cm above the peg top
 GRASP_OFFSET = 0.002  # the TCP stops this far above the peg tip (no push on the board)
@@ -62,17 +63,7 @@ class ScriptedPickExpert:
         self._offset = self.rng.uniform(-self.align_noise, self.align_noise, 2)
 
     def _move_towards(self, goal: np.ndarray, speed: float, ang_speed: float) -> None:
-        c = self._cmd
-        dp = goal[:3, 3] - c[:3, 3]
-        n = np.linalg.norm(dp)
-        step = speed * self.dt
-        p = goal[:3, 3] if n <= step else c[:3, 3] + dp * (step / n)
-        with geo.checks_disabled():
-            w = geo.so3_log(c[:3, :3].T @ goal[:3, :3])
-            a = np.linalg.norm(w)
-            if a > ang_speed * self.dt:
-                w = w * (ang_speed * self.dt / a)
-            self._cmd = geo.make_pose(c[:3, :3] @ geo.so3_exp(w), p)
+        self._cmd = step_towards(self._cmd, goal, speed * self.dt, ang_speed * self.dt)
 
     def _grasp_pose(self, ee: np.ndarray) -> np.ndarray:
         """The peg's grasp frame, yawed by the multiple of 90 deg closest to the hand (square peg)."""
