@@ -182,8 +182,9 @@ def test_envconfig_pick_features_and_gym_make():
         vec.close()
     with pytest.raises(ValueError, match="task"):
         EquiContactPegInHoleEnvConfig(task="place")
+    assert EquiContactPegInHoleEnvConfig(task="pick", policy_frame="ee").features["action"].shape == (13,)
     with pytest.raises(ValueError, match="policy_frame"):
-        EquiContactPegInHoleEnvConfig(task="pick", policy_frame="ee")
+        EquiContactPegInHoleEnvConfig(task="pick", policy_frame="world_wrench")
 
 
 def test_arm_links_collide_with_table_and_board():

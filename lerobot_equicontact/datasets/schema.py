@@ -32,7 +32,7 @@ observation keys under ``lerobot-eval`` (``envs/configs.py``), which are not dat
 End-effector-frame datasets (written by ``lerobot-equicontact convert``):
 
 ==================================  =====  ==================================================
-``observation.state``               12     ``[GCEV(g, g_ref) (6), wrench (6)]`` (GCEV alone, 6, for pick)
+``observation.state``               12     ``[GCEV(g, g_ref) (6), wrench (6)]`` (pick too; GCEV alone, 6, without F/T)
 ``observation.ee_pose_in_ref``      9      ``g_ref^-1 g`` as ``[p, rot6d]``: lets training re-draw
                                            reference noise per sample (left-invariant, no world pose)
 images                              as above

@@ -36,7 +36,9 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
 
     ``task``: ``"insert"`` (the peg held in the hand, action 15) or ``"pick"`` (free peg, action
     16 = the 15 world-frame numbers + gripper command in [0, 1], observation adds ``gripper``,
-    the finger opening, as ``observation.gripper``; ``policy_frame="world"`` only). LeRobot
+    the finger opening, as ``observation.gripper``; with ``policy_frame="ee"`` the policy's action
+    is 13 = ``[p, rotvec, log10 gains, gripper]``, a converted pick dataset's, and the env
+    processors pass the gripper command through to the 16th world column). LeRobot
     builds its gym id from ``task``; this config always uses ``lerobot_equicontact/PegInHole-v0``
     and passes ``task`` to the env (the legacy value ``"PegInHole-v0"`` means ``"insert"``).
     """
@@ -69,10 +71,10 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
             self.task = "insert"
         if self.task not in ("insert", "pick"):
             raise ValueError(f"task: expected 'insert' or 'pick', got {self.task!r}.")
-        if self.task == "pick" and self.policy_frame != "world":
+        if self.task == "pick" and self.policy_frame == "world_wrench":
             raise ValueError(
-                f"policy_frame={self.policy_frame!r} with task='pick': only 'world' is implemented for the pick task "
-                "(the end-effector-frame env processors handle 12-number actions without a gripper command)."
+                "policy_frame='world_wrench' with task='pick': the CompACT baseline view is insertion-only; "
+                "use --env.policy_frame=world or --env.policy_frame=ee for the pick task."
             )
         if self.policy_frame not in ("world", "world_wrench", "ee"):
             raise ValueError(f"policy_frame: expected 'world', 'world_wrench' or 'ee', got {self.policy_frame!r}.")
@@ -81,8 +83,8 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
         action_dim = schema.WORLD_ACTION_DIM if self.action_type == "pose_gains" else schema.WORLD_POSE_DIM
         if self.policy_frame == "ee":
             # LeRobot's make_policy takes the policy's output features from the env config: an
-            # end-effector-frame policy outputs [p, rotvec, log10 gains] (12); the env
-            # post-processor turns that into the env's world action.
+            # end-effector-frame policy outputs [p, rotvec, log10 gains] (12; + gripper for pick:
+            # 13); the env post-processor turns that into the env's world action.
             if self.action_type != "pose_gains":
                 raise ValueError("policy_frame='ee' needs action_type='pose_gains' (the policy outputs gains).")
             action_dim = schema.EE_ACTION_DIM

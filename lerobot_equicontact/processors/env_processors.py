@@ -34,10 +34,15 @@ def make_equicontact_env_processors(cfg: Any = None) -> tuple[Any, Any]:
 
     * pre: world ``observation.state`` (9) + ``observation.reference_pose`` + ``observation.wrench``
       -> ``observation.state = [GCEV, wrench]`` (12) and ``observation.ee_pose_in_ref`` (9), the
-      layout of a converted dataset;
+      layout of a converted dataset — for ``task="pick"`` too, since ``convert`` writes the same
+      12-dim state for a pick dataset (G-CompACT's pick variant reads its GCEV part; the
+      ``observation.gripper`` opening passes through untouched);
     * post: EE action ``[p, rotvec, log10 K]`` (12) -> world action ``[p_d, rot6d_d, K]`` (15)
       against the pose measured at this step (per-step convention, the one LeRobot's
-      ``select_action`` queue and temporal ensembler execute).
+      ``select_action`` queue and temporal ensembler execute). ``task="pick"``: the action is the
+      converted pick dataset's 13 columns ``[p, rotvec, log10 K, gripper]`` and the gripper command
+      is appended to the world action unchanged (16); the env clips it to [0, 1] only under
+      ``clip_actions``, as it clips positions and gains.
     """
     from lerobot.processor import PolicyProcessorPipeline
 
@@ -48,10 +53,14 @@ def make_equicontact_env_processors(cfg: Any = None) -> tuple[Any, Any]:
             "which maps to the env's 'pose_gains' action (15); use --env.action_type=pose_gains."
         )
     convention = require_per_step(getattr(cfg, "action_convention", ActionConvention.PER_STEP), "lerobot-eval (per-step select_action)")
+    task = getattr(cfg, "task", "insert") or "insert"
+    if task not in ("insert", "pick", "PegInHole-v0"):
+        raise ValueError(f"env.task={task!r}: expected 'insert' or 'pick'.")
+    extra = 1 if task == "pick" else 0  # the gripper command, last column (gripper.cmd)
     obs_step = WorldToEEObservationStep(wrench_key=schema.WRENCH)
     pre = PolicyProcessorPipeline(steps=[obs_step], name="equicontact_env_preprocessor")
     post = PolicyProcessorPipeline(
-        steps=[EEToWorldActionStep(convention=convention.value, observation_step=obs_step)],
+        steps=[EEToWorldActionStep(convention=convention.value, observation_step=obs_step, extra_action_dim=extra)],
         name="equicontact_env_postprocessor",
     )
     return pre, post

@@ -13,8 +13,8 @@ or a real arm running the project's admittance loop) exposes the names of
 A policy trained on a converted (end-effector-frame) dataset sees and emits the names of
 :mod:`lerobot_equicontact.datasets.convert`:
 
-* ``observation.state``: GCEV ``e_px e_py e_pz e_rx e_ry e_rz`` + wrench ``fx .. mz`` (12; GCEV
-  alone, 6, for the pick variant);
+* ``observation.state``: GCEV ``e_px e_py e_pz e_rx e_ry e_rz`` + wrench ``fx .. mz`` (12, also for
+  pick datasets; GCEV alone, 6, for sources recorded without F/T);
 * ``action``: ``x y z rx ry rz`` (``g^-1 g_d`` as ``[p, rotvec]``) + ``log_kp_x .. log_kr_z``.
 
 The steps below translate between the two with the pure functions of :mod:`.frames` (no geometry
@@ -108,7 +108,7 @@ def _require_per_step(convention: str, step: str) -> str:
 class RobotWorldToEEObservationStep(ObservationProcessorStep):
     """Raw robot observation (named world pose, wrench, reference) -> named EE-frame state.
 
-    Writes ``e_px .. e_rz`` = GCEV(g, g_ref) and (unless ``wrench_keys`` is empty: pick variant)
+    Writes ``e_px .. e_rz`` = GCEV(g, g_ref) and (unless ``wrench_keys`` is empty: GCEV-only state)
     the wrench ``fx .. mz``, removes the world pose, reference and ``drop_keys`` keys, keeps every
     other entry (cameras; other scalars would join the recorded ``observation.state``). Raises ``KeyError`` naming missing keys and ``ValueError`` on NaN/Inf or a
     non-orthonormal rot6d (:func:`frames.world_pose_to_matrix`).
@@ -263,7 +263,8 @@ def make_equicontact_robot_processors(
     * robot action ``(EE action dict, raw obs) -> world action dict`` (what the robot receives);
     * robot observation ``raw obs -> EE state names + cameras`` (what the policy sees and what is recorded).
 
-    ``wrench=False``: GCEV-only state (6), for policies trained on the pick variant.
+    ``wrench=False``: GCEV-only state (6), for policies trained on a dataset without F/T
+    (G-CompACT's pick variant takes the 12-dim state of a converted pick dataset and reads its GCEV).
     """
     from lerobot.processor import RobotProcessorPipeline
     from lerobot.processor.converters import (

@@ -10,8 +10,11 @@ Thin wrappers around :mod:`.frames`; importing this module registers them with
   single action per observation, chunk-relative for ``(B, K, 15)`` chunks.
 * ``equicontact/ee_to_world_action`` — EE action (12) -> world action (15) using the current
   measured pose (from the transition, or the paired observation step when the pipeline sees only
-  the action, as ``lerobot-eval``'s env post-processor does).
+  the action, as ``lerobot-eval``'s env post-processor does); ``extra_action_dim`` trailing
+  columns (the pick task's gripper command: 13 -> 16) are passed through unchanged.
 * ``equicontact/reference_noise`` — training-time reference-frame noise on the GCEV.
+* ``equicontact/gcompact_fixed_gains`` — G-CompACT pick variant's post-processor step: fixed
+  admittance gains written into the EE action's gain columns.
 
 Placement: these steps run on *raw* (unnormalised) values, so they go before LeRobot's
 normalizer in a pre-processor and after its unnormalizer in a post-processor.
@@ -19,6 +22,7 @@ normalizer in a pre-processor and after its unnormalizer in a post-processor.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -198,6 +202,11 @@ class WorldToEEActionStep(ProcessorStep):
 class EEToWorldActionStep(ProcessorStep):
     """EE action (12) -> world action (15) = desired pose ``[p, rot6d]`` + linear gains.
 
+    ``extra_action_dim`` (``k``): the action is ``12 + k`` wide and its last ``k`` columns (the
+    pick task's gripper command ``gripper.cmd``, ``k = 1``: 13 -> 16) are appended to the world
+    action unchanged — not frame quantities, so neither transformed nor clipped here (the env
+    clips the gripper command to [0, 1] under ``clip_actions``, as it clips positions and gains).
+
     The measured pose comes from the transition (robot pipelines that see the observation), else
     from ``observation_step`` — the paired :class:`WorldToEEObservationStep` of the
     pre-processor, for pipelines that see only the action (``lerobot-eval``'s env
@@ -208,9 +217,34 @@ class EEToWorldActionStep(ProcessorStep):
     state_key: str = schema.STATE
     convention: str = ActionConvention.PER_STEP.value
     observation_step: WorldToEEObservationStep | None = field(default=None, repr=False)
+    extra_action_dim: int = 0
 
     def __post_init__(self) -> None:
         self.convention = ActionConvention(self.convention).value
+        if int(self.extra_action_dim) < 0:
+            raise ValueError(f"equicontact/ee_to_world_action: extra_action_dim must be >= 0, got {self.extra_action_dim}.")
+        self.extra_action_dim = int(self.extra_action_dim)
+
+    def _split_extra(self, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        width = schema.EE_ACTION_DIM + self.extra_action_dim
+        if action.ndim < 1 or action.shape[-1] != width:
+            extra = (
+                f" + {self.extra_action_dim} extra column(s) (e.g. the pick task's gripper command)"
+                if self.extra_action_dim else ""
+            )
+            got = action.shape[-1] if action.ndim else 0
+            hint = ""
+            if not self.extra_action_dim and got == schema.EE_ACTION_DIM + 1:
+                hint = " 13 columns are a pick policy's [p, rotvec, log10 gains, gripper]: evaluate it with --env.task=pick."
+            elif self.extra_action_dim and got == schema.EE_ACTION_DIM:
+                hint = " 12 columns are an insertion policy's action: evaluate it with --env.task=insert."
+            raise ValueError(
+                f"equicontact/ee_to_world_action: action has {got} columns, "
+                f"expected {width} = [p, rotvec, log10 gains] (12){extra}; got shape {tuple(action.shape)}.{hint}"
+            )
+        if not self.extra_action_dim:
+            return action, None
+        return action[..., : schema.EE_ACTION_DIM], action[..., schema.EE_ACTION_DIM :]
 
     def __call__(self, transition: dict) -> dict:
         action = transition.get(TransitionKey.ACTION)
@@ -225,7 +259,7 @@ class EEToWorldActionStep(ProcessorStep):
                 f"Give the transition an observation '{self.state_key}' (9) or pair the step with the "
                 "WorldToEEObservationStep of the pre-processor (observation_step=...) and run it first."
             )
-        action = _as_tensor(action)
+        action, extra = self._split_extra(_as_tensor(action))
         world = world.to(device=action.device, dtype=action.dtype)
         if ActionConvention(self.convention) is ActionConvention.PER_STEP:
             if action.ndim == world.ndim + 1:
@@ -238,12 +272,14 @@ class EEToWorldActionStep(ProcessorStep):
             if action.ndim != world.ndim + 1:
                 frames.require_per_step(self.convention, "equicontact/ee_to_world_action on a single action")
             out = frames.ee_to_world_action_chunk(world, action)
+        if extra is not None:
+            out = torch.cat([out, extra.to(out)], dim=-1)
         new = dict(transition)
         new[TransitionKey.ACTION] = out
         return new
 
     def get_config(self) -> dict[str, Any]:
-        return {"state_key": self.state_key, "convention": self.convention}
+        return {"state_key": self.state_key, "convention": self.convention, "extra_action_dim": self.extra_action_dim}
 
     def transform_features(
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
@@ -251,7 +287,7 @@ class EEToWorldActionStep(ProcessorStep):
         out = dict(features)
         act = dict(features.get(PipelineFeatureType.ACTION, {}))
         if schema.ACTION in act:
-            act[schema.ACTION] = PolicyFeature(type=FeatureType.ACTION, shape=(schema.WORLD_ACTION_DIM,))
+            act[schema.ACTION] = PolicyFeature(type=FeatureType.ACTION, shape=(schema.WORLD_ACTION_DIM + self.extra_action_dim,))
         out[PipelineFeatureType.ACTION] = act
         return out
 
@@ -318,6 +354,53 @@ class ReferenceNoiseStep(ProcessorStep):
             "rotation_noise_deg": self.rotation_noise_deg,
             "seed": self.seed,
         }
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
+@ProcessorStepRegistry.register("equicontact/gcompact_fixed_gains")
+@dataclass
+class FixedGainsStep(ProcessorStep):
+    """``action[..., 6:12] <- log10(gains)`` on an unnormalised EE action ``[p, rotvec, log10 gains, ...]``.
+
+    G-CompACT's pick variant: its action is the converted pick dataset's 13 columns, but the
+    deployment uses fixed admittance gains (paper; authors' pick config: 1000 each). Columns
+    ``[:6]`` (relative pose) and ``[12:]`` (gripper command) are left as predicted. Runs after the
+    unnormalizer, before the env/robot processors decode the action to the world frame.
+    """
+
+    gains: list[float] = field(default_factory=lambda: [1000.0] * schema.GAIN_DIM)
+
+    def __post_init__(self) -> None:
+        self.gains = [float(g) for g in self.gains]
+        if len(self.gains) != schema.GAIN_DIM or not all(math.isfinite(g) and g > 0 for g in self.gains):
+            raise ValueError(
+                f"equicontact/gcompact_fixed_gains: `gains` must be {schema.GAIN_DIM} positive linear gains "
+                f"(Kp xyz, KR xyz), got {self.gains}; set them with --policy.fixed_gains."
+            )
+
+    def __call__(self, transition: dict) -> dict:
+        action = transition.get(TransitionKey.ACTION)
+        if action is None:
+            return transition
+        action = torch.as_tensor(action)
+        if action.shape[-1] <= schema.EE_ACTION_DIM:
+            raise ValueError(
+                f"equicontact/gcompact_fixed_gains: expected the pick action [p, rotvec, log10 gains, gripper] "
+                f"({schema.EE_ACTION_DIM + 1} columns), got shape {tuple(action.shape)}."
+            )
+        log_k = torch.log10(torch.tensor(self.gains, dtype=torch.float64)).to(device=action.device, dtype=action.dtype)
+        out = action.clone()
+        out[..., schema.REL_POSE_DIM : schema.EE_ACTION_DIM] = log_k
+        new = dict(transition)
+        new[TransitionKey.ACTION] = out
+        return new
+
+    def get_config(self) -> dict[str, Any]:
+        return {"gains": list(self.gains)}
 
     def transform_features(
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
