@@ -96,7 +96,9 @@ def test_config_defaults_follow_the_paper():
         (dict(state_dim=9), r"observation.state.*\(12,\).*convert"),
         (dict(action_dim=15), r"action.*\(12,\)"),
         (dict(ee_pose=False), "reference_noise"),
-        (dict(variant="pick"), r"observation.state.*GCEV \(6\)"),
+        (dict(variant="pick"), r"action.*\(13,\).*variant=place"),
+        (dict(variant="pick", state_dim=6, action_dim=13), r"observation.state.*\(12,\).*GCEV-only"),
+        (dict(action_dim=13), r"action.*\(12,\).*variant=pick"),
     ],
 )
 def test_feature_validation_names_the_problem(overrides, match):
@@ -116,15 +118,28 @@ def test_config_rejects_bad_values():
 
 
 def test_pick_variant_and_extra_cameras():
-    cfg = tiny_config(variant="pick", state_dim=6, action_dim=7, reference_noise=False,
+    cfg = tiny_config(variant="pick", action_dim=13, reference_noise=False,
                       cameras=CAMS + [schema.image_key("external_left")])
     cfg.cameras = list(schema.WRIST_CAMERAS)
     cfg.validate_features()
     assert list(cfg.image_features) == CAMS  # the external camera is never read
+    assert cfg.prompt_set == "pih_pick" and tiny_config().prompt_set == "pih_place"
     policy = GCompactPolicy(cfg)
-    obs = observation(state_dim=6)
+    assert policy.model.encoder_robot_state_input_proj.in_features == 6  # the state token is the GCEV alone
+    obs = observation()
     obs[schema.image_key("external_left")] = torch.rand(2, *IMG)
-    assert policy.select_action(obs).shape == (2, 7)
+    policy.reset()
+    a = policy.select_action(obs)
+    assert a.shape == (2, 13)
+    # the wrench (state[6:]) is not an input of the pick variant; the GCEV is
+    wrench_changed = dict(obs, **{schema.STATE: torch.cat([obs[schema.STATE][:, :6], 50 * torch.randn(2, 6)], -1)})
+    policy.reset()
+    assert torch.equal(policy.select_action(wrench_changed), a)
+    gcev_changed = dict(obs, **{schema.STATE: obs[schema.STATE] + torch.cat([torch.ones(2, 6), torch.zeros(2, 6)], -1)})
+    policy.reset()
+    assert not torch.allclose(policy.select_action(gcev_changed), a)
+    with pytest.raises(ValueError, match=r"observation.state.*9 entries.*policy_frame=ee"):
+        policy.select_action(dict(obs, **{schema.STATE: torch.zeros(2, 9)}))
 
 
 # -- training / optimisation -----------------------------------------------------------------------

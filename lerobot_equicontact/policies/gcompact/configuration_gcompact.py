@@ -2,15 +2,18 @@
 
 G-CompACT is ACT fed with left-invariant observations only (paper, Sec. G-CompACT):
 
-* ``observation.state``: ``[GCEV(g, g_ref) (6), wrench F_e (6)]`` (12) for the place variant,
-  GCEV alone (6) for the pick variant (no F/T input);
+* ``observation.state``: ``[GCEV(g, g_ref) (6), wrench F_e (6)]`` (12), the state of every
+  converted dataset and of the env processors at deployment; the place variant reads all 12, the
+  pick variant reads the GCEV alone (its first 6 entries: no F/T input, as in the paper);
 * the two wrist cameras ``observation.images.wrist_left`` / ``observation.images.wrist_right``;
 
 and predicts a chunk of end-effector-frame actions:
 
 * place: ``[p_rel (3), rotvec_rel (3), log10 (Kp xyz, KR xyz) (6)]`` (12), ``g_rel = g^-1 g_d``;
-* pick: ``[p_rel (3), rotvec_rel (3), gripper (1)]`` (7), with the admittance gains fixed to
-  ``fixed_gains``.
+* pick: a converted pick dataset's ``[p_rel (3), rotvec_rel (3), log10 gains (6), gripper (1)]``
+  (13, the gripper command ``gripper.cmd`` last); the paper's pick model has no gain output, so
+  the post-processor replaces the gain columns with ``log10(fixed_gains)`` (step
+  ``equicontact/gcompact_fixed_gains``) and the gripper command goes through as predicted.
 
 The visual feature map ``z_raw`` of the backbone is modulated per channel by FiLM,
 ``z = beta(t) * z_raw + gamma(t)``, where ``t`` is a frozen CLIP text embedding of the task string
@@ -31,10 +34,14 @@ from lerobot.policies.act.configuration_act import ACTConfig
 from lerobot_equicontact.datasets import schema
 
 VARIANT_DIMS: dict[str, tuple[int, int]] = {
-    # variant: (observation.state dim, action dim)
+    # variant: (observation.state dim, action dim) of the dataset / deployment features
     "place": (schema.EE_STATE_DIM, schema.EE_ACTION_DIM),  # [GCEV, wrench] -> [p, rotvec, log10 gains]
-    "pick": (6, schema.REL_POSE_DIM + 1),  # GCEV -> [p, rotvec, gripper]
+    "pick": (schema.EE_STATE_DIM, schema.EE_ACTION_DIM + 1),  # [GCEV, (wrench)] -> [p, rotvec, (log10 gains), gripper]
 }
+#: how many leading entries of ``observation.state`` the network reads
+VARIANT_MODEL_STATE_DIM: dict[str, int] = {"place": schema.EE_STATE_DIM, "pick": schema.REL_POSE_DIM}
+#: default ``prompt_set`` of each variant (the prompts ``collect`` gives its episodes)
+VARIANT_PROMPT_SET: dict[str, str] = {"place": "pih_place", "pick": "pih_pick"}
 VISION_BACKBONES = ("resnet18", "resnet34", "resnet50", "clip_rn50")
 CLIP_RN50_TIMM_MODEL = "resnet50_clip"
 
@@ -46,8 +53,11 @@ class GCompactConfig(ACTConfig):
 
     Args:
         variant: "place" (PiH insertion: state ``[GCEV, wrench]``, action ``[p, rotvec, log10 gains]``)
-            or "pick" (state GCEV, action ``[p, rotvec, gripper]``, gains fixed to ``fixed_gains``).
-        fixed_gains: linear ``(Kp xyz, KR xyz)`` used by the deployment with the pick variant.
+            or "pick" (dataset state ``[GCEV, wrench]`` of which the network reads the GCEV only;
+            action ``[p, rotvec, log10 gains, gripper]`` (13) with the gains replaced by
+            ``fixed_gains`` at deployment).
+        fixed_gains: linear ``(Kp xyz, KR xyz)`` that the pick variant's post-processor writes into
+            every action (the paper's pick model: 1000 each, the scripted pick expert's HIGH gains).
         cameras: camera names the policy reads (``observation.images.<name>``), in token order. Other
             image features of the dataset are ignored (they would break the left-invariance).
         vision_backbone: "resnet18" (torchvision, ACT's default; also resnet34/resnet50) or "clip_rn50"
@@ -65,7 +75,8 @@ class GCompactConfig(ACTConfig):
             hashed embedding per distinct task string (no download; FiLM still conditions on the task).
         text_embedding_dim: size of the text embedding ``t`` (the encoder's ``projection_dim``).
         prompt_set: name in ``lerobot_equicontact.prompts.PROMPT_SETS`` whose mean embedding is fed at
-            inference; ``inference_prompts`` overrides it with an explicit list.
+            inference; ``inference_prompts`` overrides it with an explicit list. ``None`` (default): the
+            variant's set, "pih_place" or "pih_pick" (the prompts ``collect`` draws per episode).
         reference_noise: at training time, re-draw the reference frame of every sample with uniform
             noise (position +-``reference_noise_position`` m per axis, rotation
             +-``reference_noise_rotation_deg`` per Euler-xyz angle, right-multiplied) and recompute the
@@ -91,7 +102,7 @@ class GCompactConfig(ACTConfig):
     use_film: bool = True
     text_encoder: str | None = "openai/clip-vit-base-patch32"
     text_embedding_dim: int = 512
-    prompt_set: str = "pih_place"
+    prompt_set: str | None = None
     inference_prompts: list[str] | None = None
 
     # Training-time reference-frame noise (paper's final place model: +-20 mm, +-8 deg, every sample).
@@ -104,6 +115,8 @@ class GCompactConfig(ACTConfig):
         PreTrainedConfig.__post_init__(self)
         if self.variant not in VARIANT_DIMS:
             raise ValueError(f"`variant` must be one of {sorted(VARIANT_DIMS)}, got {self.variant!r}.")
+        if self.prompt_set is None:
+            self.prompt_set = VARIANT_PROMPT_SET[self.variant]
         if self.vision_backbone not in VISION_BACKBONES:
             raise ValueError(
                 f"`vision_backbone` must be one of {VISION_BACKBONES}, got {self.vision_backbone!r}."
@@ -134,6 +147,11 @@ class GCompactConfig(ACTConfig):
                 raise ValueError(f"`prompt_set` must be one of {sorted(PROMPT_SETS)}, got {self.prompt_set!r}.")
         if self.reference_noise_position < 0 or self.reference_noise_rotation_deg < 0:
             raise ValueError("`reference_noise_position` and `reference_noise_rotation_deg` must be >= 0.")
+
+    @property
+    def model_state_dim(self) -> int:
+        """Leading entries of ``observation.state`` the network reads (pick: the GCEV, 6)."""
+        return VARIANT_MODEL_STATE_DIM[self.variant]
 
     @property
     def camera_keys(self) -> list[str]:
@@ -170,7 +188,7 @@ class GCompactConfig(ACTConfig):
         if len(shapes) != 1:
             raise ValueError(f"All cameras must have the same shape (C, H, W), got {shapes} for {self.camera_keys}.")
         state = self.robot_state_feature
-        expected_state = "[GCEV (6), wrench (6)]" if self.variant == "place" else "GCEV (6)"
+        expected_state = "[GCEV (6), wrench (6)]" + ("" if self.variant == "place" else ", of which the pick variant reads the GCEV")
         if state is None:
             raise ValueError(
                 f"G-CompACT needs `observation.state` = {expected_state} (an end-effector-frame dataset from "
@@ -180,15 +198,23 @@ class GCompactConfig(ACTConfig):
             raise ValueError(
                 f"`observation.state` must be {expected_state}, shape ({state_dim},) for variant "
                 f"{self.variant!r}; got {tuple(state.shape)}. A world-frame dataset (9-d pose) must first be "
-                "converted with `lerobot-equicontact convert`; use `--policy.variant=pick` for GCEV-only states."
+                "converted with `lerobot-equicontact convert`. The state must be the one the env processors give "
+                "at deployment (`--env.policy_frame=ee`: [GCEV, wrench], 12); a GCEV-only (6) dataset (a split-layout "
+                "source without observation.wrench) would disagree with it: record the wrench, or train another policy."
             )
         action = self.action_feature
-        expected_action = "[p, rotvec, log10 gains]" if self.variant == "place" else "[p, rotvec, gripper]"
+        expected_action = "[p, rotvec, log10 gains]" if self.variant == "place" else "[p, rotvec, log10 gains, gripper]"
         if action is None or tuple(action.shape) != (action_dim,):
             got = None if action is None else tuple(action.shape)
+            hint = ""
+            if got == (schema.EE_ACTION_DIM + 1,) and self.variant == "place":
+                hint = " A 13-column action is a converted pick dataset's: use `--policy.variant=pick`."
+            elif got == (schema.EE_ACTION_DIM,) and self.variant == "pick":
+                hint = " A 12-column action has no gripper command (an insertion dataset): use `--policy.variant=place`."
             raise ValueError(
                 f"`action` must be {expected_action}, shape ({action_dim},) for variant {self.variant!r}; "
-                f"got {got}. Train on an end-effector-frame dataset (`lerobot-equicontact convert`)."
+                f"got {got}. Train on an end-effector-frame dataset (`lerobot-equicontact convert`; pick: of a "
+                f"`collect --task pick` dataset).{hint}"
             )
         if self.reference_noise:
             pose = features.get(schema.EE_POSE_IN_REF)

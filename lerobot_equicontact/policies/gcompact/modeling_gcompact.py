@@ -5,7 +5,10 @@ imported from ``lerobot.policies.act``. The encoder tokens are
 ``[latent, state = (GCEV, wrench), image feature-map pixels of each wrist camera]``; the image
 features are ``z = beta(t) * z_raw + gamma(t)`` (FiLM, per channel) for the task-text embedding ``t``.
 The action head regresses a chunk of ``[p_rel, rotvec_rel, log10 gains]`` (place) or
-``[p_rel, rotvec_rel, gripper]`` (pick), all in the current end-effector frame.
+``[p_rel, rotvec_rel, log10 gains, gripper]`` (pick, the converted pick dataset's 13 columns; the
+post-processor fixes the gains to ``fixed_gains``), all in the current end-effector frame. The pick
+variant's state token is the GCEV alone: the network reads the first 6 entries of the
+``[GCEV, wrench]`` state (paper: no F/T input for picking).
 
 Text conditioning:
 
@@ -30,7 +33,7 @@ from contextlib import contextmanager
 import torch
 from torch import Tensor, nn
 
-from lerobot.configs import FeatureType
+from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.policies.act.modeling_act import (
     ACT,
     ACTPolicy,
@@ -61,6 +64,9 @@ class GCompact(ACT):
         config_without_cameras.input_features = {
             k: f for k, f in (config.input_features or {}).items() if f.type is not FeatureType.VISUAL
         }
+        state = config_without_cameras.input_features.get(OBS_STATE)
+        if state is not None and state.shape[0] != config.model_state_dim:  # pick: the state token is the GCEV
+            config_without_cameras.input_features[OBS_STATE] = PolicyFeature(type=state.type, shape=(config.model_state_dim,))
         super().__init__(config_without_cameras)
         self.config = config
         trunk = make_vision_trunk(config)
@@ -176,6 +182,21 @@ class GCompactPolicy(ACTPolicy):
         return self.text_embedder.embed(list(tasks)).to(device=state.device, dtype=state.dtype)
 
     # -- LeRobot policy API ------------------------------------------------------------------------
+    def _model_batch(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        """The batch the network sees: the pick variant's state is the GCEV part of ``[GCEV, wrench]``."""
+        state = batch.get(OBS_STATE)
+        n = self.config.model_state_dim
+        if state is None or state.shape[-1] == n:
+            return batch
+        expected = self.config.robot_state_feature.shape[0] if self.config.robot_state_feature else n
+        if state.shape[-1] != expected:
+            raise ValueError(
+                f"G-CompACT ({self.config.variant}): `observation.state` has {state.shape[-1]} entries, the policy "
+                f"was trained on {expected} ([GCEV, wrench] from `lerobot-equicontact convert`). Deploy it with "
+                "the env processors of `--env.policy_frame=ee` (or the equicontact robot processors)."
+            )
+        return {**batch, OBS_STATE: state[..., :n]}
+
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
         """``(B, chunk_size, action_dim)`` normalized actions, conditioned on the prompt-set mean."""
@@ -184,7 +205,7 @@ class GCompactPolicy(ACTPolicy):
         if self.config.use_film:
             text = self.inference_text_embedding().expand(batch[OBS_STATE].shape[0], -1)
         with self.model.conditioned_on(text):
-            return super().predict_action_chunk(batch)
+            return super().predict_action_chunk(self._model_batch(batch))
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """ACT's loss (masked L1 + ``kl_weight`` * KL), FiLM-conditioned on each sample's task."""
@@ -193,4 +214,4 @@ class GCompactPolicy(ACTPolicy):
         if self.training and self.config.use_film:
             self.inference_text_embedding()  # so that every checkpoint carries it
         with self.model.conditioned_on(self.task_text_embedding(batch)):
-            return super().forward(batch)
+            return super().forward(self._model_batch(batch))

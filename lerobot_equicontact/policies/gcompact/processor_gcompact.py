@@ -6,7 +6,10 @@ Pre-processor::
     -> equicontact/reference_noise (only if ``config.reference_noise``)
     -> device_processor -> normalizer_processor
 
-Post-processor: ``unnormalizer_processor -> device_processor (cpu)``.
+Post-processor: ``unnormalizer_processor -> device_processor (cpu)``; the pick variant appends
+``equicontact/gcompact_fixed_gains``, which writes ``log10(fixed_gains)`` into the gain columns
+``[6:12]`` of its 13-column action ``[p, rotvec, log10 gains, gripper]`` (the paper's pick model
+has no gain output) and leaves the pose and the gripper command as predicted.
 
 The default steps keep their LeRobot names, so ``lerobot-eval`` / fine-tuning overrides
 (``device_processor``, ``rename_observations_processor``, ``normalizer_processor``,
@@ -28,7 +31,7 @@ from lerobot.processor import PolicyAction, PolicyProcessorPipeline
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
 from lerobot_equicontact.datasets import schema
-from lerobot_equicontact.processors.steps import ReferenceNoiseStep
+from lerobot_equicontact.processors.steps import FixedGainsStep, ReferenceNoiseStep
 
 from .configuration_gcompact import GCompactConfig
 
@@ -53,4 +56,7 @@ def make_gcompact_pre_post_processors(
             )
         )
     input_steps += [steps.to_device, steps.normalize]
-    return make_policy_processor_pipelines(input_steps, [steps.unnormalize, steps.to_cpu])
+    output_steps = [steps.unnormalize, steps.to_cpu]
+    if config.variant == "pick":
+        output_steps.append(FixedGainsStep(gains=list(config.fixed_gains)))
+    return make_policy_processor_pipelines(input_steps, output_steps)
