@@ -38,7 +38,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from lerobot.configs import PipelineFeatureType, PolicyFeature
@@ -167,34 +167,37 @@ class RobotWorldToEEObservationStep(ObservationProcessorStep):
         return {**features, PipelineFeatureType.OBSERVATION: obs}
 
 
-@ProcessorStepRegistry.register("equicontact/robot_ee_to_world_action")
 @dataclass
-class RobotEEToWorldActionStep(RobotActionProcessorStep):
-    """Named EE action (``x y z rx ry rz log_kp_x .. log_kr_z``) -> world command (``x .. r32 kp_x .. kr_z``).
+class _NamedActionFrameStep(RobotActionProcessorStep):
+    """A named action in one frame -> the same action in the other, against the raw observation's pose.
 
-    ``g_d = g(t) · exp([p, rotvec])`` with ``g(t)`` read from the transition's **raw** robot
-    observation (``pose_keys``), gains ``10 ** log``: :func:`frames.ee_to_world_action`.
-    Other action keys (e.g. ``gripper.cmd``) pass through.
+    Subclasses give the key sets and the :mod:`frames` function; keys outside ``IN_KEYS`` (e.g.
+    ``gripper.cmd``) pass through after the converted columns, in the order ``convert`` writes them.
     """
 
     pose_keys: list[str] = field(default_factory=lambda: list(POSE_KEYS))
     convention: str = ActionConvention.PER_STEP.value
 
-    NAME = "equicontact/robot_ee_to_world_action"
+    NAME: ClassVar[str] = ""
+    IN_KEYS: ClassVar[tuple[str, ...]] = ()
+    OUT_KEYS: ClassVar[tuple[str, ...]] = ()
+    WHAT: ClassVar[str] = ""
 
     def __post_init__(self) -> None:
         self.convention = _require_per_step(self.convention, self.NAME)
 
+    def _convert(self, pose: np.ndarray, values: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
     def action(self, action: dict) -> dict:
-        step = self.NAME
-        a12 = _read(action, EE_ACTION_KEYS, step, "policy action (EE frame)")
-        pose = _pose_from_observation(step, self.transition.get(TransitionKey.OBSERVATION), self.pose_keys)
+        values = _read(action, self.IN_KEYS, self.NAME, self.WHAT)
+        pose = _pose_from_observation(self.NAME, self.transition.get(TransitionKey.OBSERVATION), self.pose_keys)
         try:
-            world = frames.ee_to_world_action(pose, a12)
+            converted = self._convert(pose, values)
         except ValueError as err:
-            raise _reraise(step, "policy action (EE frame)", EE_ACTION_KEYS, err) from None
-        out = {k: float(v) for k, v in zip(WORLD_ACTION_KEYS, np.asarray(world), strict=True)}
-        out.update({k: v for k, v in action.items() if k not in EE_ACTION_KEYS})  # extras after the 15
+            raise _reraise(self.NAME, self.WHAT, self.IN_KEYS, err) from None
+        out = {k: float(v) for k, v in zip(self.OUT_KEYS, np.asarray(converted), strict=True)}
+        out.update({k: v for k, v in action.items() if k not in self.IN_KEYS})  # extras after the named columns
         return out
 
     def get_config(self) -> dict[str, Any]:
@@ -203,14 +206,33 @@ class RobotEEToWorldActionStep(RobotActionProcessorStep):
     def transform_features(
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
     ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        act = dict.fromkeys(WORLD_ACTION_KEYS, float)
-        act.update({k: v for k, v in features.get(PipelineFeatureType.ACTION, {}).items() if k not in EE_ACTION_KEYS})
+        act = dict.fromkeys(self.OUT_KEYS, float)
+        act.update({k: v for k, v in features.get(PipelineFeatureType.ACTION, {}).items() if k not in self.IN_KEYS})
         return {**features, PipelineFeatureType.ACTION: act}
+
+
+@ProcessorStepRegistry.register("equicontact/robot_ee_to_world_action")
+@dataclass
+class RobotEEToWorldActionStep(_NamedActionFrameStep):
+    """Named EE action (``x y z rx ry rz log_kp_x .. log_kr_z``) -> world command (``x .. r32 kp_x .. kr_z``).
+
+    ``g_d = g(t) · exp([p, rotvec])`` with ``g(t)`` read from the transition's **raw** robot
+    observation (``pose_keys``), gains ``10 ** log``: :func:`frames.ee_to_world_action`.
+    Other action keys (e.g. ``gripper.cmd``) pass through.
+    """
+
+    NAME = "equicontact/robot_ee_to_world_action"
+    IN_KEYS = EE_ACTION_KEYS
+    OUT_KEYS = WORLD_ACTION_KEYS
+    WHAT = "policy action (EE frame)"
+
+    def _convert(self, pose: np.ndarray, values: np.ndarray) -> np.ndarray:
+        return frames.ee_to_world_action(pose, values)
 
 
 @ProcessorStepRegistry.register("equicontact/robot_world_to_ee_action")
 @dataclass
-class RobotWorldToEEActionStep(RobotActionProcessorStep):
+class RobotWorldToEEActionStep(_NamedActionFrameStep):
     """Named world command (``x .. r32 kp_x .. kr_z``) -> named EE action, against the raw observation's pose.
 
     :func:`frames.world_to_ee_action`; the inverse of :class:`RobotEEToWorldActionStep`. As a
@@ -219,35 +241,13 @@ class RobotWorldToEEActionStep(RobotActionProcessorStep):
     lists none, as ``build_rollout_context`` passes only ``.pos``/``.vel`` action features).
     """
 
-    pose_keys: list[str] = field(default_factory=lambda: list(POSE_KEYS))
-    convention: str = ActionConvention.PER_STEP.value
-
     NAME = "equicontact/robot_world_to_ee_action"
+    IN_KEYS = WORLD_ACTION_KEYS
+    OUT_KEYS = EE_ACTION_KEYS
+    WHAT = "world action (desired pose + linear gains)"
 
-    def __post_init__(self) -> None:
-        self.convention = _require_per_step(self.convention, self.NAME)
-
-    def action(self, action: dict) -> dict:
-        step = self.NAME
-        a15 = _read(action, WORLD_ACTION_KEYS, step, "world action (desired pose + linear gains)")
-        pose = _pose_from_observation(step, self.transition.get(TransitionKey.OBSERVATION), self.pose_keys)
-        try:
-            ee = frames.world_to_ee_action(pose, a15)
-        except ValueError as err:
-            raise _reraise(step, "world action", WORLD_ACTION_KEYS, err) from None
-        out = {k: float(v) for k, v in zip(EE_ACTION_KEYS, np.asarray(ee), strict=True)}
-        out.update({k: v for k, v in action.items() if k not in WORLD_ACTION_KEYS})  # extras after the 12, as convert
-        return out
-
-    def get_config(self) -> dict[str, Any]:
-        return {"pose_keys": list(self.pose_keys), "convention": self.convention}
-
-    def transform_features(
-        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
-    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        act = dict.fromkeys(EE_ACTION_KEYS, float)
-        act.update({k: v for k, v in features.get(PipelineFeatureType.ACTION, {}).items() if k not in WORLD_ACTION_KEYS})
-        return {**features, PipelineFeatureType.ACTION: act}
+    def _convert(self, pose: np.ndarray, values: np.ndarray) -> np.ndarray:
+        return frames.world_to_ee_action(pose, values)
 
 
 def make_equicontact_robot_processors(
