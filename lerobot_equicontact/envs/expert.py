@@ -56,10 +56,11 @@ def step_towards(cmd: np.ndarray, goal: np.ndarray, max_step: float, max_angle: 
         return geo.make_pose(cmd[:3, :3] @ geo.so3_exp(w), p)
 
 
-class ScriptedExpert:
-    """``expert = ScriptedExpert(env.unwrapped); expert.reset(); action = expert.act(obs)``."""
+class PoseCommandExpert:
+    """Shared mechanics of the scripted experts: a commanded pose ``_cmd`` moved at bounded speed
+    (:func:`step_towards`) and a per-episode RNG for the alignment noise."""
 
-    def __init__(self, env, align_noise: float = 0.0015, seed: int | None = None):
+    def __init__(self, env, align_noise: float, seed: int | None = None):
         self.env = env
         self.align_noise = float(align_noise)
         self._seed = seed
@@ -75,6 +76,19 @@ class ScriptedExpert:
             self.rng = np.random.default_rng(seed)
         elif self._seed is None and getattr(self.env, "np_random", None) is not None:
             self.rng = np.random.default_rng(int(self.env.np_random.integers(2**31)))
+
+    def _move_towards(self, goal: np.ndarray, speed: float, ang_speed: float) -> None:
+        self._cmd = step_towards(self._cmd, goal, speed * self.dt, ang_speed * self.dt)
+
+
+class ScriptedExpert(PoseCommandExpert):
+    """``expert = ScriptedExpert(env.unwrapped); expert.reset(); action = expert.act(obs)``."""
+
+    def __init__(self, env, align_noise: float = 0.0015, seed: int | None = None):
+        super().__init__(env, align_noise, seed)
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
         self.phase = "align"
         self._cmd = None  # commanded pose in the hole frame
         self._offset = self.rng.uniform(-self.align_noise, self.align_noise, 2)
@@ -83,9 +97,6 @@ class ScriptedExpert:
         self._t_stuck = 0.0
         self._best_depth = -np.inf
         self._jam_depth = 0.0
-
-    def _move_towards(self, goal: np.ndarray, speed: float, ang_speed: float) -> None:
-        self._cmd = step_towards(self._cmd, goal, speed * self.dt, ang_speed * self.dt)
 
     def act(self, obs=None) -> np.ndarray:
         env = self.env

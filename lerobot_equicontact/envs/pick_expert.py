@@ -24,7 +24,7 @@ import numpy as np
 
 from .. import geometry as geo
 from ..control import GainMode, gains_for
-from .expert import step_towards
+from .expert import PoseCommandExpert
 
 PRE_GRASP = 0.07  # m above the grasp pose (TCP), the open fingertips ~3 cm above the peg top
 GRASP_OFFSET = 0.002  # the TCP stops this far above the peg tip (no push on the board)
@@ -37,33 +37,22 @@ CLOSE_S = 0.4
 ALIGN_TOL = (0.002, np.deg2rad(2.0))
 
 
-class ScriptedPickExpert:
+class ScriptedPickExpert(PoseCommandExpert):
     """``expert = ScriptedPickExpert(env.unwrapped); expert.reset(); action = expert.act(obs)``."""
 
     def __init__(self, env, align_noise: float = 0.001, seed: int | None = None):
         if getattr(env, "pick", None) is None:
             raise ValueError("ScriptedPickExpert needs PegInHoleEnv(task='pick'); use ScriptedExpert for insertion.")
-        self.env = env
-        self.align_noise = float(align_noise)
-        self._seed = seed
-        self.rng = np.random.default_rng(seed)
-        self.dt = 1.0 / 30.0
-        self.reset()
+        super().__init__(env, align_noise, seed)
 
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode (after ``env.reset``); noise from ``seed`` or the env's seeded RNG."""
-        if seed is not None:
-            self.rng = np.random.default_rng(seed)
-        elif self._seed is None and getattr(self.env, "np_random", None) is not None:
-            self.rng = np.random.default_rng(int(self.env.np_random.integers(2**31)))
+        super().reset(seed)
         self.phase = "approach"
         self._cmd = None  # commanded world TCP pose
         self._t_phase = 0.0
         self._grasp = None  # world grasp pose (fixed once descending)
         self._offset = self.rng.uniform(-self.align_noise, self.align_noise, 2)
-
-    def _move_towards(self, goal: np.ndarray, speed: float, ang_speed: float) -> None:
-        self._cmd = step_towards(self._cmd, goal, speed * self.dt, ang_speed * self.dt)
 
     def _grasp_pose(self, ee: np.ndarray) -> np.ndarray:
         """The peg's grasp frame, yawed by the multiple of 90 deg closest to the hand (square peg)."""
