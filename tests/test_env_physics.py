@@ -97,6 +97,29 @@ def test_stiff_mode_safety_stop_when_pushed_into_platform():
         env.step(np.zeros(15))
 
 
+def test_stiff_mode_safety_stop_counts_contact_not_inertia():
+    """A fast free-space jump loads the wrist F/T with the tool's inertia (> 30 N here) but touches
+    nothing: the safety stop (a contact-force limit, like a robot's collision reflex) must not fire."""
+    env = PegInHoleEnv(variant="floating", cameras=(), controller="stiff", safety_force_limit=30.0)
+    obs, _ = env.reset(seed=0, options={"start_pose": geo.make_pose(np.eye(3), np.array([0.0, 0.0, -0.06]))})
+    g = env.ee_pose()
+    jump = geo.make_pose(g[:3, :3], g[:3, 3] + np.array([0.04, 0.0, 0.0]))  # 4 cm sideways in one step
+    _, _, term, _, info = env.step(np.concatenate([geo.pose_to_pos_rot6d(jump), np.full(6, 1000.0)]))
+    assert info["max_force"] > 30.0  # the F/T saw the inertial load
+    assert not term and info["failure_reason"] is None
+    assert np.linalg.norm(env.tool_contact(env.data)) == 0.0  # nothing touched
+
+
+def test_tool_contact_force_matches_the_ft_reading_at_rest():
+    """Quasi-static push on the board: the contact force on the tool equals the F/T's external force."""
+    env = PegInHoleEnv(variant="floating", cameras=(), controller="gac")
+    env.reset(seed=0, options={"start_pose": geo.make_pose(np.eye(3), np.array([0.05, 0.0, -0.01]))})
+    _push_into_board(env, steps=90)
+    F = env.ft.external_wrench_tcp(env.data)
+    np.testing.assert_allclose(env.tool_contact(env.data), env.ee_pose()[:3, :3] @ F[:3], atol=0.05)
+    assert np.linalg.norm(F[:3]) > 20.0
+
+
 def test_gac_mode_complies_instead_of_safety_stop():
     """Same push with admittance: the contact force settles near K_z * 3 cm (= 30 N for HIGH
     gains, 1000 N/m) instead of growing with the tracker's stiffness; no safety stop."""

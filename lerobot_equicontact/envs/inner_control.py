@@ -133,6 +133,40 @@ class OperationalSpaceController:
         return tau
 
 
+class ToolContactForce:
+    """Net contact force the rest of the scene exerts on the tool subtree (world axes, N).
+
+    What a robot's collision reflex estimates (external force from joint torques minus the model),
+    without the tool's own inertial load that the wrist F/T also measures when the arm accelerates.
+    Contacts inside the tool subtree, and with ``ignore_bodies`` (a grasped free peg), do not count.
+    """
+
+    def __init__(self, mujoco, model, tool_body: str = "tool", ignore_bodies: tuple[int, ...] = ()):
+        self.mj, self.model = mujoco, model
+        tool = model.body(tool_body).id
+        in_tool = np.zeros(model.nbody, dtype=bool)
+        for b in range(model.nbody):
+            a = b
+            while a > 0 and a != tool:
+                a = int(model.body_parentid[a])
+            in_tool[b] = a == tool
+        self._tool_geom = in_tool[model.geom_bodyid]
+        self._ignored_geom = np.isin(model.geom_bodyid, np.asarray(ignore_bodies, dtype=np.int64))
+        self._f6 = np.zeros(6)
+
+    def __call__(self, data) -> np.ndarray:
+        total = np.zeros(3)
+        for i in range(data.ncon):
+            c = data.contact[i]
+            on1, on2 = self._tool_geom[c.geom1], self._tool_geom[c.geom2]
+            if on1 == on2 or self._ignored_geom[c.geom2 if on1 else c.geom1]:
+                continue
+            self.mj.mj_contactForce(self.model, data, i, self._f6)
+            f = c.frame.reshape(3, 3).T @ self._f6[:3]  # force of geom1 on geom2, world axes
+            total += f if on2 else -f
+        return total
+
+
 class WristForceTorque:
     """External wrench on the tool from the flange F/T sensor, gravity-compensated, at the TCP.
 

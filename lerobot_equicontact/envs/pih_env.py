@@ -155,7 +155,7 @@ class PegInHoleEnv(gym.Env):
         self.data = mujoco.MjData(self.model)
         self._scratch = mujoco.MjData(self.model)
 
-        from .inner_control import OperationalSpaceController, WristForceTorque
+        from .inner_control import OperationalSpaceController, ToolContactForce, WristForceTorque
 
         self.pick = None
         if task == "pick":
@@ -167,6 +167,7 @@ class PegInHoleEnv(gym.Env):
         else:
             self.osc = OperationalSpaceController(mujoco, self.model, "tcp", posture=(variant == "arm"))
         self.ft = WristForceTorque(mujoco, self.model)
+        self.tool_contact = ToolContactForce(mujoco, self.model, ignore_bodies=(self.pick.peg_body,) if self.pick else ())
         self.gac_params = gac_params or SIM_GAC_PARAMS
         self.gac = GeometricAdmittanceController(self.gac_params, validate=False)
         self._tcp_id = self.model.site("tcp").id
@@ -503,7 +504,7 @@ class PegInHoleEnv(gym.Env):
                     R = self._g_adm[:3, :3]
                     twist_w = np.concatenate([R @ self._V_adm[:3], R @ self._V_adm[3:]])
                     g_cmd = self._g_adm
-                elif np.linalg.norm(F[:3]) > self.safety_force_limit:
+                elif np.linalg.norm(self.tool_contact(d)) > self.safety_force_limit:
                     safety = True
                     break
             # two-phase step: positions/velocities (and qfrc_bias) are fresh when the torques
