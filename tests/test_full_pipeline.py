@@ -20,7 +20,7 @@ def test_env_config_builds_point_cloud_providers():
     from lerobot_equicontact.envs.configs import EquiContactPegInHoleEnvConfig
 
     cfg = EquiContactPegInHoleEnvConfig(variant="floating", cameras=[], reference="registration")
-    env = gym.make(f"{cfg.package_name}/{cfg.task}", **cfg.gym_kwargs)
+    env = gym.make(cfg.gym_id, **cfg.gym_kwargs)
     try:
         dp, dr = _reference_error(env)
         assert dp < 3e-3 and dr < 2.0
