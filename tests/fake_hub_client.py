@@ -1,6 +1,8 @@
 """Client side of the fake-Hub round trip (run as a subprocess by tests/test_hub.py).
 
-``python tests/fake_hub_client.py push ROOT REPO_ID [--private]`` / ``pull REPO_ID ROOT``, with
+``python tests/fake_hub_client.py push ROOT REPO_ID [--private]`` / ``pull REPO_ID ROOT`` /
+``convert REPO_ID OUTPUT_REPO_ID OUTPUT_ROOT`` (``lerobot-equicontact convert --repo-id REPO_ID``
+without ``--root``, i.e. the source comes from the Hub, and ``--push-to-hub``), with
 ``HF_ENDPOINT`` pointing at tests/fake_hub.py. It calls exactly the project's helpers
 (``lerobot_equicontact.datasets.hub.push_dataset`` / ``pull_dataset``, i.e. LeRobot's
 ``push_to_hub`` and ``LeRobotDataset(repo_id, root)``). One patch: huggingface_hub's
@@ -36,6 +38,12 @@ def main(argv: list[str]) -> int:
     elif argv[0] == "pull":
         ds = pull_dataset(argv[1], root=argv[2])
         print(json.dumps({"episodes": ds.num_episodes, "frames": ds.num_frames, "revision": ds.revision}))
+    elif argv[0] == "convert":
+        from lerobot_equicontact.cli.main import main as cli_main
+
+        rc = cli_main(["convert", "--repo-id", argv[1], "--output-repo-id", argv[2], "--output-root", argv[3],
+                       "--push-to-hub"])
+        print(json.dumps({"rc": rc}))
     else:
         raise SystemExit(f"unknown command {argv[0]!r}")
     return 0

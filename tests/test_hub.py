@@ -33,6 +33,14 @@ def world_features(size=32):
     return _world_features(image_size=size)
 
 
+def _pose(rng):
+    """``[p, rot6d]`` of a random pose: rot6d = first two columns of a random rotation."""
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    rot = q * np.sign(np.diag(r))
+    rot[:, 2] *= np.linalg.det(rot)
+    return np.concatenate([rng.normal(size=3) * 0.1, rot[:, 0], rot[:, 1]])
+
+
 def make_world_dataset(root, episodes=2, frames=6, size=32):
     from lerobot.datasets import LeRobotDataset
 
@@ -43,6 +51,9 @@ def make_world_dataset(root, episodes=2, frames=6, size=32):
         for _ in range(frames):
             frame = {k: rng.normal(size=ft["shape"]).astype(np.float32) for k, ft in ds.features.items()
                      if ft["dtype"] == "float32" and k in world_features()}
+            # valid poses (orthonormal rot6d) and positive gains, so `convert` accepts the data
+            frame[schema.STATE] = np.concatenate([_pose(rng), rng.normal(size=6), _pose(rng)]).astype(np.float32)
+            frame[schema.ACTION] = np.concatenate([_pose(rng), 10 ** rng.uniform(1, 3, 6)]).astype(np.float32)
             for cam in schema.WRIST_CAMERAS:
                 frame[schema.image_key(cam)] = rng.integers(0, 255, (size, size, 3), dtype=np.uint8)
             frame["task"] = f"task {e}"
@@ -165,3 +176,48 @@ def test_push_then_pull_round_trip_against_fake_hub(world_dataset, fake_hub, tmp
     unhandled = [line for line in log.read_text().splitlines()
                  if line.startswith("UNHANDLED") and "agent-harnesses" not in line]  # optional telemetry lookup
     assert not unhandled, unhandled
+
+
+@pytest.mark.slow
+def test_convert_reads_source_from_fake_hub_and_pushes_result(world_dataset, fake_hub, tmp_path):
+    """``lerobot-equicontact convert --repo-id <hub id>`` (no ``--root``) ``--push-to-hub``.
+
+    Proves: with a fresh HF cache, the converter's ``LeRobotDataset(repo_id, root=None)`` downloads the
+    world-frame source through huggingface_hub from ``HF_ENDPOINT`` (the fake server logs GETs of the
+    source's data/meta/video files), converts it, and LeRobot's ``push_to_hub`` uploads the converted
+    repo with its ``v3.0`` tag. As for the round trip above, the server is tests/fake_hub.py, not the
+    real Hub (no Xet, no auth, card validation redirected).
+    """
+    from lerobot.datasets import LeRobotDataset
+
+    endpoint, log = fake_hub
+    _client(endpoint, tmp_path / "home_push", "push", world_dataset, "tester/pih_world")
+    pushes = len(log.read_text().splitlines())
+
+    out_root = tmp_path / "converted"
+    home = tmp_path / "home_convert"  # fresh HF cache: the source can only come from the server
+    done = _client(endpoint, home, "convert", "tester/pih_world", "tester/pih_ee", out_root)
+    assert done["rc"] == 0
+
+    ee = LeRobotDataset("tester/pih_ee", root=out_root)
+    assert ee.meta.features[schema.STATE]["shape"] in ((12,), [12])
+    assert ee.meta.features[schema.ACTION]["shape"] in ((12,), [12])
+    assert ee.num_episodes == 2 and ee.num_frames == 12 and ee[0][schema.STATE].shape == (12,)
+
+    convert_log = log.read_text().splitlines()[pushes:]
+    src_files = {str(p.relative_to(world_dataset)) for p in world_dataset.rglob("*") if p.is_file()}
+    fetched = {line.split("/resolve/", 1)[1].split("/", 1)[1] for line in convert_log
+               if line.startswith("GET /datasets/tester/pih_world/resolve/")}
+    for rel in ("meta/info.json", "meta/stats.json", "meta/tasks.parquet"):
+        assert rel in fetched, (rel, sorted(fetched))
+    data_src = {f for f in src_files if f.startswith(("data/", "videos/"))}
+    assert data_src and data_src <= fetched, sorted(data_src - fetched)
+    assert (home / "lerobot" / "hub").exists() or any(home.rglob("info.json"))
+
+    state = json.load(urllib.request.urlopen(f"{endpoint}/_fake/state"))["datasets/tester/pih_ee"]
+    assert "v3.0" in state["tags"]
+    local = {str(p.relative_to(out_root)) for p in out_root.rglob("*") if p.is_file() and "images" not in p.parts}
+    assert {"meta/info.json", "meta/stats.json"} <= set(state["files"])
+    assert {f for f in local if f.startswith(("data/", "videos/", "meta/"))} <= set(state["files"])
+    pushed_info = urllib.request.urlopen(f"{endpoint}/datasets/tester/pih_ee/resolve/v3.0/meta/info.json").read()
+    assert json.loads(pushed_info)["features"][schema.STATE]["shape"] == [12]
