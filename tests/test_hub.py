@@ -221,3 +221,5 @@ def test_convert_reads_source_from_fake_hub_and_pushes_result(world_dataset, fak
     assert {f for f in local if f.startswith(("data/", "videos/", "meta/"))} <= set(state["files"])
     pushed_info = urllib.request.urlopen(f"{endpoint}/datasets/tester/pih_ee/resolve/v3.0/meta/info.json").read()
     assert json.loads(pushed_info)["features"][schema.STATE]["shape"] == [12]
+    card = urllib.request.urlopen(f"{endpoint}/datasets/tester/pih_ee/resolve/v3.0/README.md").read().decode()
+    assert "end-effector frame (left-invariant)" in card and "log10" in card  # the project's card, not LeRobot's generic one

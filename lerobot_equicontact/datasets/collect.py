@@ -148,10 +148,10 @@ def collect_demonstrations(
     finally:
         env.close()
 
-    if push_to_hub:
-        from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    if push_to_hub:  # LeRobot's push_to_hub with the project's card (frame conventions, units)
+        from .hub import push_dataset
 
-        LeRobotDataset(repo_id, root=root).push_to_hub(private=private)
+        push_dataset(root, repo_id, private=private, reference_source=reference)
     result = CollectionResult(root, repo_id, episodes, frames, attempts, failures)
     logger.info("collect: %d episodes (%d frames) in %d attempts, %d failed %s", episodes, frames, attempts, result.failed, dict(failures))
     return result

@@ -347,8 +347,10 @@ def convert_dataset(
         shutil.rmtree(tmp, ignore_errors=True)
         raise
 
-    if push_to_hub:
-        LeRobotDataset(output_repo_id, root=out_root).push_to_hub(private=private)
+    if push_to_hub:  # LeRobot's push_to_hub with the project's card (frame conventions, units)
+        from .hub import push_dataset
+
+        push_dataset(out_root, output_repo_id, private=private)
     logger.info("Wrote %s (%d episodes, %d frames) to %s", output_repo_id, src.meta.total_episodes, src.meta.total_frames, out_root)
     return ConversionResult(out_root, output_repo_id, src.meta.total_episodes, src.meta.total_frames)
 
