@@ -264,4 +264,6 @@ def test_push_to_hub_uploads_the_converted_dataset(converted, tmp_path, monkeypa
     out = tmp_path / "pushed"
     assert main(["convert", "--repo-id", "local/world", "--root", str(converted["world"]), "--output-repo-id", "you/world_ee",
                  "--output-root", str(out), "--push-to-hub", "--private"]) == 0
-    assert calls == [("you/world_ee", out, {"private": True})]
+    assert [(r, root, kw["private"]) for r, root, kw in calls] == [("you/world_ee", out, True)]
+    kw = calls[0][2]  # LeRobot's push_to_hub with the project's card: frames and units stated, EE tag
+    assert "end-effector frame (left-invariant)" in kw["dataset_description"] and "frame:ee" in kw["tags"]
