@@ -189,6 +189,27 @@ def test_features_declare_the_ee_names_even_for_rollouts_filtered_input(pipeline
     assert feats["action"]["names"] == EE_ACTION_NAMES + [GRIPPER_KEY]
 
 
+def test_gripper_pipelines_declare_and_require_the_gripper_column(rng):
+    """``extra_action_keys=("gripper.cmd",)`` (pick variant): declared even when rollout's filtered robot
+    features omit it (it does not end in ``.pos``), passed through both ways, and required."""
+    from lerobot.datasets import aggregate_pipeline_dataset_features, create_initial_features
+
+    teleop, robot_action, _ = make_equicontact_robot_processors(extra_action_keys=(GRIPPER_KEY,))
+    for act_in in ({}, dict.fromkeys((*ACTION_KEYS, GRIPPER_KEY), float)):
+        feats = aggregate_pipeline_dataset_features(teleop, create_initial_features(action=act_in))
+        assert feats["action"]["names"] == EE_ACTION_NAMES + [GRIPPER_KEY]
+    obs, act = scene(rng)
+    ee = teleop(({**act, GRIPPER_KEY: 0.75}, obs))
+    assert list(ee) == EE_ACTION_NAMES + [GRIPPER_KEY] and ee[GRIPPER_KEY] == 0.75
+    back = robot_action((ee, obs))
+    assert list(back) == list(ACTION_KEYS) + [GRIPPER_KEY] and back[GRIPPER_KEY] == 0.75
+    ee.pop(GRIPPER_KEY)
+    with pytest.raises(KeyError, match=r"lacks the key\(s\) \['gripper.cmd'\]"):
+        robot_action((ee, obs))
+    with pytest.raises(ValueError, match="extra_keys.*converted columns"):
+        RobotEEToWorldActionStep(extra_keys=["x"])
+
+
 # -- (c) bad input --------------------------------------------------------------------------------
 
 
@@ -238,11 +259,25 @@ def test_rollout_cli_refuses_policies_not_trained_on_ee_data():
             self.input_features = {schema.STATE: PolicyFeature(FeatureType.STATE, (state,))}
             self.output_features = {schema.ACTION: PolicyFeature(FeatureType.ACTION, (action,))}
 
-    assert _policy_layout(Cfg(12, 12)) is True and _policy_layout(Cfg(6, 12)) is False
+    assert _policy_layout(Cfg(12, 12)) == (True, ()) and _policy_layout(Cfg(6, 12)) == (False, ())
+    assert _policy_layout(Cfg(12, 13)) == (True, (GRIPPER_KEY,))  # G-CompACT's pick variant
     with pytest.raises(ValueError, match=r"observation.state is \(24,\).*lerobot-equicontact convert"):
         _policy_layout(Cfg(24, 15))
     with pytest.raises(ValueError, match=r"action is \(15,\).*lerobot-equicontact convert"):
         _policy_layout(Cfg(12, 15))
+
+
+def test_rollout_cli_refuses_a_gripper_policy_on_a_robot_without_gripper():
+    from lerobot_equicontact.cli.rollout import _check_robot_takes
+
+    insert_robot = dict.fromkeys(ACTION_KEYS, float)
+    with pytest.raises(ValueError, match=r"emits \['gripper.cmd'\].*equicontact_sim.*--robot.task=pick"):
+        _check_robot_takes(insert_robot, (GRIPPER_KEY,), "equicontact_sim")
+    with pytest.raises(ValueError, match=r"--robot.type=my_arm has no such action") as err:
+        _check_robot_takes(insert_robot, (GRIPPER_KEY,), "my_arm")
+    assert "--robot.task" not in str(err.value)
+    _check_robot_takes({**insert_robot, GRIPPER_KEY: float}, (GRIPPER_KEY,), "equicontact_sim")
+    _check_robot_takes(insert_robot, (), "equicontact_sim")
 
 
 # -- the simulated robot driven through the processors ------------------------------------------------
@@ -284,14 +319,50 @@ def test_sim_robot_executes_the_decoded_ee_action(tmp_path, pipelines):
         robot.disconnect()
 
 
+def test_sim_robot_pick_task_takes_the_gripper_command(tmp_path):
+    """``--robot.task=pick``: the 16th action entry ``gripper.cmd`` closes the simulated fingers."""
+    from lerobot.robots.utils import make_robot_from_config
+
+    from lerobot_equicontact.robots.config_equicontact_sim import EquiContactSimConfig
+
+    with pytest.raises(ValueError, match="task: expected 'insert'.*'pick'"):
+        EquiContactSimConfig(task="grasp", calibration_dir=tmp_path / "calib")
+    robot = make_robot_from_config(EquiContactSimConfig(variant="floating", task="pick", image_size=32,
+                                                        camera_names=[], reset_on_pause_s=None,
+                                                        calibration_dir=tmp_path / "calib"))
+    assert list(robot.action_features) == list(ACTION_KEYS) + [GRIPPER_KEY]
+    # lerobot-record on it writes the action feature of `collect --task pick`
+    from lerobot_equicontact.datasets.record import world_features
+
+    assert world_features((), 32, extra_action_names=(GRIPPER_KEY,))["action"]["names"] == list(robot.action_features)
+    robot.connect()
+    try:
+        obs = robot.get_observation()
+        hold = {k: obs[k] for k in POSE_KEYS}
+        hold.update(pack(schema.GAIN_NAMES, gains_for(GainMode.HIGH)))
+        with pytest.raises(KeyError, match="gripper.cmd"):
+            robot.send_action(hold)
+        opening0 = float(robot._obs["gripper"][0])
+        for _ in range(20):
+            robot.send_action({**hold, GRIPPER_KEY: 1.0})
+        closed = float(robot._obs["gripper"][0])
+        assert closed < opening0 - 0.005, (opening0, closed)  # the fingers moved in by > 5 mm
+        for _ in range(20):
+            robot.send_action({**hold, GRIPPER_KEY: 0.0})
+        assert float(robot._obs["gripper"][0]) > closed + 0.005
+    finally:
+        robot.disconnect()
+
+
 # -- (d) lerobot-equicontact rollout on the simulated robot ---------------------------------------
 
 
-def save_tiny_ee_policy(directory: Path, step_x: float = 0.002) -> Path:
+def save_tiny_ee_policy(directory: Path, step_x: float = 0.002, gripper: float | None = None) -> Path:
     """A random tiny G-CompACT with the features of a converted dataset, saved with its processors.
 
     Its action statistics (mean ``+step_x`` m along EE x, HIGH gains; tiny std) make the
-    unnormalised output a small, consistent move, so the robot visibly moves.
+    unnormalised output a small, consistent move, so the robot visibly moves. ``gripper``: the pick
+    variant (action 13), whose last column has mean ``gripper``.
     """
     from lerobot.configs import FeatureType, PolicyFeature
 
@@ -302,8 +373,10 @@ def save_tiny_ee_policy(directory: Path, step_x: float = 0.002) -> Path:
     inputs = {schema.STATE: PolicyFeature(FeatureType.STATE, (12,)),
               schema.EE_POSE_IN_REF: PolicyFeature(FeatureType.STATE, (9,)),
               **{schema.image_key(c): PolicyFeature(FeatureType.VISUAL, (3, 32, 32)) for c in schema.WRIST_CAMERAS}}
+    n_action = 12 if gripper is None else 13
     cfg = GCompactConfig(
-        input_features=inputs, output_features={schema.ACTION: PolicyFeature(FeatureType.ACTION, (12,))},
+        input_features=inputs, output_features={schema.ACTION: PolicyFeature(FeatureType.ACTION, (n_action,))},
+        variant="place" if gripper is None else "pick",
         device="cpu", pretrained_backbone_weights=None, text_encoder=None, dim_model=32, n_heads=2,
         dim_feedforward=64, n_encoder_layers=1, n_vae_encoder_layers=1, latent_dim=4, chunk_size=5, n_action_steps=1,
     )
@@ -316,6 +389,9 @@ def save_tiny_ee_policy(directory: Path, step_x: float = 0.002) -> Path:
         schema.ACTION: {"mean": torch.tensor([step_x, 0, 0, 0, 0, 0, *log_k], dtype=torch.float32),
                         "std": torch.tensor([1e-4] * 6 + [1e-3] * 6)},
     }
+    if gripper is not None:
+        a = stats[schema.ACTION]
+        a["mean"], a["std"] = torch.cat([a["mean"], torch.tensor([gripper])]), torch.cat([a["std"], torch.tensor([1e-4])])
     pre, post = make_gcompact_pre_post_processors(cfg, stats)
     policy.save_pretrained(directory)
     pre.save_pretrained(directory)
@@ -361,6 +437,39 @@ def test_rollout_cli_runs_an_ee_policy_on_the_sim_robot(tmp_path):
     # the robot moved: the GCEV (pose relative to the fixed reference) changed by centimetres
     assert np.linalg.norm(states[-1, :3] - states[0, :3]) > 0.005, states[[0, -1], :3]
     assert ds[0]["observation.images.wrist_left"].shape == (3, 32, 32) and ds[0]["task"] == "insert the peg"
+
+
+@pytest.mark.slow
+def test_rollout_cli_runs_a_pick_policy_on_the_sim_pick_robot_and_refuses_the_insert_robot(tmp_path):
+    """The pick variant (EE action 13 = ... + ``gripper.cmd``) on ``--robot.task=pick``: the gripper
+    command reaches the robot and is recorded as the 13th EE action column; on the insert robot
+    (no gripper) the rollout stops before the simulator is built, naming the fix."""
+    if not LEROBOT_EQUICONTACT.exists():
+        pytest.skip("lerobot-equicontact script not installed next to the interpreter")
+    policy_dir = save_tiny_ee_policy(tmp_path / "policy", gripper=0.8)
+    root = tmp_path / "rollout"
+    cmd = [
+        str(LEROBOT_EQUICONTACT), "rollout", "--robot.type=equicontact_sim", "--robot.variant=floating",
+        "--robot.image_size=32", f"--policy.path={policy_dir}", "--device=cpu", "--strategy.type=episodic",
+        "--dataset.repo_id=local/rollout_pick_test", f"--dataset.root={root}", "--dataset.single_task=pick up the peg",
+        "--dataset.num_episodes=1", "--dataset.episode_time_s=1", "--dataset.reset_time_s=0",
+        "--dataset.push_to_hub=false", "--dataset.streaming_encoding=false", "--display_data=false",
+        "--play_sounds=false",
+    ]
+    refused = subprocess.run(cmd, env=_env(tmp_path), capture_output=True, text=True, timeout=300)
+    assert refused.returncode != 0 and "--robot.task=pick" in refused.stdout + refused.stderr, \
+        (refused.stdout + refused.stderr)[-3000:]
+    assert not root.exists()
+    proc = subprocess.run([*cmd, "--robot.task=pick"], env=_env(tmp_path), capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]
+    from lerobot.datasets import LeRobotDataset
+
+    ds = LeRobotDataset("local/rollout_pick_test", root=root)
+    assert ds.features["action"]["names"] == EE_ACTION_NAMES + [GRIPPER_KEY]
+    actions = np.stack([ds[i]["action"].numpy() for i in range(ds.num_frames)])
+    assert ds.num_frames >= 5 and np.all(np.isfinite(actions))
+    np.testing.assert_allclose(actions[:, 12], 0.8, atol=0.01)  # the policy's gripper command, recorded
+    np.testing.assert_allclose(actions[:, 6:12], 3.0, atol=1e-4)  # the pick variant's fixed gains (1000)
 
 
 def test_rollout_cli_hands_its_flags_to_lerobots_rollout_parser(capsys):

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 
 from ..datasets import schema
+from ..teleop.action_keys import GRIPPER_KEY
 
 PROG = "lerobot-equicontact rollout"
 
@@ -43,8 +44,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run, passthrough=True, lerobot_args=[])  # main() hands every further argument over
 
 
-def _policy_layout(policy_cfg) -> bool:
-    """``True`` (wrench in the state) / ``False`` (GCEV only) from the policy's features, or raise."""
+def _policy_layout(policy_cfg) -> tuple[bool, tuple[str, ...]]:
+    """``(wrench in the state, extra action keys)`` from the policy's features, or raise.
+
+    The state is ``[GCEV, wrench]`` (12) or GCEV (6); the action ``[p, rotvec, log10 gains]`` (12) or,
+    for G-CompACT's pick variant, the same + ``gripper.cmd`` (13), passed through to the robot.
+    """
     state = (policy_cfg.input_features or {}).get(schema.STATE)
     action = (policy_cfg.output_features or {}).get(schema.ACTION)
     if state is None or state.shape[-1] not in (schema.EE_STATE_DIM, schema.REL_POSE_DIM):
@@ -53,13 +58,25 @@ def _policy_layout(policy_cfg) -> bool:
             f"EE-frame deployment feeds [GCEV, wrench] ({schema.EE_STATE_DIM}) or GCEV ({schema.REL_POSE_DIM}). "
             "Train on a dataset converted with `lerobot-equicontact convert`."
         )
-    if action is None or action.shape[-1] != schema.EE_ACTION_DIM:
+    if action is None or action.shape[-1] not in (schema.EE_ACTION_DIM, schema.EE_ACTION_DIM + 1):
         raise ValueError(
             f"--policy.path: the policy's {schema.ACTION} is {None if action is None else tuple(action.shape)}; the "
-            f"EE-frame deployment decodes [p, rotvec, log10 gains] ({schema.EE_ACTION_DIM}). Train on a dataset "
-            "converted with `lerobot-equicontact convert`."
+            f"EE-frame deployment decodes [p, rotvec, log10 gains] ({schema.EE_ACTION_DIM}), + {GRIPPER_KEY} for the "
+            f"pick variant ({schema.EE_ACTION_DIM + 1}). Train on a dataset converted with `lerobot-equicontact convert`."
         )
-    return state.shape[-1] == schema.EE_STATE_DIM
+    extras = (GRIPPER_KEY,) if action.shape[-1] == schema.EE_ACTION_DIM + 1 else ()
+    return state.shape[-1] == schema.EE_STATE_DIM, extras
+
+
+def _check_robot_takes(robot_action_features: dict, extras: tuple[str, ...], robot_type: str) -> None:
+    """A policy that emits ``gripper.cmd`` needs a robot that takes it (``--robot.task=pick`` in the simulator)."""
+    missing = [k for k in extras if k not in robot_action_features]
+    if missing:
+        hint = " Use --robot.task=pick (the simulator's free peg and actuated fingers)." if robot_type == "equicontact_sim" else ""
+        raise ValueError(
+            f"--policy.path: the policy emits {missing} (G-CompACT's pick variant) but --robot.type={robot_type} "
+            f"has no such action (its actions: {sorted(robot_action_features)}).{hint}"
+        )
 
 
 def rollout_with_equicontact_processors(cfg) -> None:
@@ -82,8 +99,11 @@ def rollout_with_equicontact_processors(cfg) -> None:
             f"--inference.type={cfg.inference.type}: only 'sync' is supported here; LeRobot's RTC engine reads "
             "the robot's '.pos' joint features, which a pose-commanded robot does not have."
         )
-    wrench = _policy_layout(cfg.policy)
-    teleop_proc, robot_action_proc, robot_obs_proc = make_equicontact_robot_processors(wrench=wrench)
+    wrench, extras = _policy_layout(cfg.policy)
+    if extras and getattr(cfg.robot, "type", None) == "equicontact_sim" and getattr(cfg.robot, "task", "pick") != "pick":
+        _check_robot_takes({}, extras, "equicontact_sim")  # before the simulator is built
+    teleop_proc, robot_action_proc, robot_obs_proc = make_equicontact_robot_processors(
+        wrench=wrench, extra_action_keys=extras)
 
     if cfg.display_data:
         init_visualization(cfg.display_mode, session_name="rollout", ip=cfg.display_ip, port=cfg.display_port)
@@ -92,6 +112,11 @@ def rollout_with_equicontact_processors(cfg) -> None:
 
     ctx = build_rollout_context(cfg, shutdown_event, teleop_action_processor=teleop_proc,
                                 robot_action_processor=robot_action_proc, robot_observation_processor=robot_obs_proc)
+    try:
+        _check_robot_takes(ctx.hardware.robot_wrapper.action_features, extras, getattr(cfg.robot, "type", "?"))
+    except ValueError:
+        ctx.hardware.robot_wrapper.inner.disconnect()  # connected by build_rollout_context; nothing was sent to it
+        raise
     names = list(ctx.data.dataset_features[ACTION]["names"])
     if ctx.data.ordered_action_keys != names:
         logger.info("EE action keys for the policy output: %s", names)

@@ -173,10 +173,14 @@ class _NamedActionFrameStep(RobotActionProcessorStep):
 
     Subclasses give the key sets and the :mod:`frames` function; keys outside ``IN_KEYS`` (e.g.
     ``gripper.cmd``) pass through after the converted columns, in the order ``convert`` writes them.
+    ``extra_keys`` names such pass-through entries that must be present (an error names a missing
+    one) and that the features declare even when the input lists none (``build_rollout_context``
+    keeps only ``.pos``/``.vel`` robot actions, so a ``gripper.cmd`` would otherwise vanish).
     """
 
     pose_keys: list[str] = field(default_factory=lambda: list(POSE_KEYS))
     convention: str = ActionConvention.PER_STEP.value
+    extra_keys: list[str] = field(default_factory=list)
 
     NAME: ClassVar[str] = ""
     IN_KEYS: ClassVar[tuple[str, ...]] = ()
@@ -185,12 +189,17 @@ class _NamedActionFrameStep(RobotActionProcessorStep):
 
     def __post_init__(self) -> None:
         self.convention = _require_per_step(self.convention, self.NAME)
+        clash = [k for k in self.extra_keys or () if k in self.IN_KEYS or k in self.OUT_KEYS]
+        if clash:
+            raise ValueError(f"{self.NAME}: extra_keys {clash} are converted columns; list only pass-through "
+                             "entries such as 'gripper.cmd'.")
 
     def _convert(self, pose: np.ndarray, values: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
     def action(self, action: dict) -> dict:
         values = _read(action, self.IN_KEYS, self.NAME, self.WHAT)
+        _read(action, self.extra_keys or (), self.NAME, self.WHAT)  # present and scalar, or a named error
         pose = _pose_from_observation(self.NAME, self.transition.get(TransitionKey.OBSERVATION), self.pose_keys)
         try:
             converted = self._convert(pose, values)
@@ -201,13 +210,14 @@ class _NamedActionFrameStep(RobotActionProcessorStep):
         return out
 
     def get_config(self) -> dict[str, Any]:
-        return {"pose_keys": list(self.pose_keys), "convention": self.convention}
+        return {"pose_keys": list(self.pose_keys), "convention": self.convention, "extra_keys": list(self.extra_keys or [])}
 
     def transform_features(
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
     ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
         act = dict.fromkeys(self.OUT_KEYS, float)
         act.update({k: v for k, v in features.get(PipelineFeatureType.ACTION, {}).items() if k not in self.IN_KEYS})
+        act.update({k: float for k in self.extra_keys or () if k not in act})
         return {**features, PipelineFeatureType.ACTION: act}
 
 
@@ -253,6 +263,7 @@ class RobotWorldToEEActionStep(_NamedActionFrameStep):
 def make_equicontact_robot_processors(
     wrench: bool = True,
     convention: ActionConvention | str = ActionConvention.PER_STEP,
+    extra_action_keys: Sequence[str] = (),
 ) -> tuple[Any, Any, Any]:
     """``(teleop_action_processor, robot_action_processor, robot_observation_processor)``.
 
@@ -265,6 +276,8 @@ def make_equicontact_robot_processors(
 
     ``wrench=False``: GCEV-only state (6), for policies trained on a dataset without F/T
     (G-CompACT's pick variant takes the 12-dim state of a converted pick dataset and reads its GCEV).
+    ``extra_action_keys``: action entries passed through unchanged after the converted columns, e.g.
+    ``("gripper.cmd",)`` for the pick variant (EE action 13 <-> world action 16).
     """
     from lerobot.processor import RobotProcessorPipeline
     from lerobot.processor.converters import (
@@ -276,12 +289,12 @@ def make_equicontact_robot_processors(
 
     convention = _require_per_step(ActionConvention(convention).value, "make_equicontact_robot_processors")
     teleop = RobotProcessorPipeline(
-        steps=[RobotWorldToEEActionStep(convention=convention)],
+        steps=[RobotWorldToEEActionStep(convention=convention, extra_keys=list(extra_action_keys))],
         to_transition=robot_action_observation_to_transition, to_output=transition_to_robot_action,
         name="equicontact_teleop_action_processor",
     )
     robot_action = RobotProcessorPipeline(
-        steps=[RobotEEToWorldActionStep(convention=convention)],
+        steps=[RobotEEToWorldActionStep(convention=convention, extra_keys=list(extra_action_keys))],
         to_transition=robot_action_observation_to_transition, to_output=transition_to_robot_action,
         name="equicontact_robot_action_processor",
     )

@@ -15,6 +15,8 @@ from ..teleop.feedback import DEFAULT_CHANNEL
 class EquiContactSimConfig(RobotConfig):
     # PegInHoleEnv options (see lerobot_equicontact.envs.PegInHoleEnv)
     variant: str = "arm"  # "arm" (torque-controlled Panda) or "floating" (floating tool, faster)
+    # "insert" (peg held in the hand) or "pick" (free peg, actuated fingers: the action gets `gripper.cmd`)
+    task: str = "insert"
     controller: str = "gac"
     image_size: int = 128
     # Simulated cameras (not `cameras`: RobotConfig reserves that name for a dict of CameraConfig).
@@ -35,6 +37,9 @@ class EquiContactSimConfig(RobotConfig):
         super().__post_init__()
         if self.variant not in ("arm", "floating"):
             raise ValueError(f"variant: expected 'arm' or 'floating', got {self.variant!r}.")
+        if self.task not in ("insert", "pick"):
+            raise ValueError(f"task: expected 'insert' (peg in the hand) or 'pick' (free peg, gripper command), "
+                             f"got {self.task!r}.")
         bad = [c for c in self.camera_names if c not in WRIST_CAMERAS + ("external_left", "external_right")]
         if bad:
             raise ValueError(f"camera_names: unknown cameras {bad}; the dataset schema uses {list(WRIST_CAMERAS)}.")

@@ -13,7 +13,8 @@ Features (see :mod:`lerobot_equicontact.teleop.action_keys`):
   ``(H, W, 3)`` image per camera (:func:`lerobot_equicontact.datasets.schema.robot_observation_features`);
   ``lerobot-record`` stores them as ``observation.state`` (24) and ``observation.images.<camera>``.
 * ``action_features``: the 15-dim world-frame action (desired pose ``[p, rot6d]`` + linear gains),
-  stored as ``action`` (15).
+  stored as ``action`` (15); with ``task="pick"`` (free peg on the board, actuated fingers) a 16th
+  entry ``gripper.cmd`` in [0, 1] (0 open, 1 closed), as ``collect --task pick`` writes it.
 
 A recording therefore has the project's world-frame schema, feature for feature the dataset
 ``lerobot-equicontact collect`` writes; ``lerobot-equicontact convert`` reads it as is.
@@ -41,6 +42,7 @@ from ..datasets import schema
 from ..teleop import feedback
 from ..teleop.action_keys import (
     ACTION_KEYS,
+    GRIPPER_KEY,
     POSE_KEYS,
     REFERENCE_KEYS,
     RESET_KEY,
@@ -89,7 +91,12 @@ class EquiContactSim(Robot):
 
     @property
     def action_features(self) -> dict:
-        return schema.robot_action_features()
+        return schema.robot_action_features(self.extra_action_keys)
+
+    @property
+    def extra_action_keys(self) -> tuple[str, ...]:
+        """Action entries after the 15 world numbers: ``("gripper.cmd",)`` for the pick task."""
+        return (GRIPPER_KEY,) if self.config.task == "pick" else ()
 
     @property
     def is_connected(self) -> bool:
@@ -112,7 +119,7 @@ class EquiContactSim(Robot):
         from ..envs.pih_env import PegInHoleEnv
 
         c = self.config
-        self.env = PegInHoleEnv(variant=c.variant, controller=c.controller, image_size=c.image_size,
+        self.env = PegInHoleEnv(variant=c.variant, task=c.task, controller=c.controller, image_size=c.image_size,
                                 cameras=tuple(c.camera_names), preset=c.preset, reference=c.reference,
                                 max_episode_steps=c.max_episode_steps, render_mode=None)
         self.reset_scene()
@@ -168,7 +175,7 @@ class EquiContactSim(Robot):
             self.reset_scene()
             self._last_action_end_t = time.perf_counter()
             return action
-        a = unpack(action, ACTION_KEYS, "equicontact_sim action")
+        a = unpack(action, tuple(ACTION_KEYS) + self.extra_action_keys, "equicontact_sim action")
         if self.scene_done:
             self._last_action_end_t = time.perf_counter()
             return action  # the scene ended (success or safety stop): hold until the next scene
