@@ -2,6 +2,7 @@
 reference noise, and left-invariance of the actions under a global SE(3) move of the world."""
 
 import os
+from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
@@ -325,6 +326,31 @@ def test_reference_noise_changes_gcev_in_training_batches_only():
     assert torch.equal(inference[schema.STATE], clean_pre(observation(batch_size=4))[schema.STATE])
 
 
+def test_normalized_noise_perturbs_normalised_state_and_action_of_training_batches_only():
+    """``normalized_noise_std`` (authors' code: 0.02): Gaussian noise of that std on the normalised
+    state and action, after the normalizer; deployment observations untouched; off by default."""
+    stats = {schema.STATE: {"mean": torch.zeros(12), "std": torch.full((12,), 2.0)},
+             schema.ACTION: {"mean": torch.zeros(12), "std": torch.full((12,), 3.0)}}
+    with pytest.raises(ValueError, match="normalized_noise_std"):
+        tiny_config(normalized_noise_std=-0.1)
+    assert tiny_config().normalized_noise_std == 0.0
+    clean_pre, _ = make_gcompact_pre_post_processors(tiny_config(reference_noise=False), stats)
+    pre, _ = make_gcompact_pre_post_processors(tiny_config(reference_noise=False, normalized_noise_std=0.02), stats)
+    assert [type(s).__name__ for s in pre.steps][-2:] == ["NormalizerProcessorStep", "NormalizedNoiseStep"]
+    assert "NormalizedNoiseStep" not in [type(s).__name__ for s in clean_pre.steps]
+    batch = training_batch(batch_size=64)
+    torch.manual_seed(0)
+    noisy, clean = pre(dict(batch)), clean_pre(dict(batch))
+    for key in (schema.STATE, schema.ACTION):
+        d = (noisy[key] - clean[key]).flatten()
+        assert abs(d.std().item() - 0.02) < 0.003 and abs(d.mean().item()) < 0.002, (key, d.std(), d.mean())
+    for k in batch:
+        if k.startswith("observation.images"):
+            assert torch.equal(noisy[k], clean[k])
+    inference = {k: v for k, v in batch.items() if k.startswith("observation.")}
+    assert torch.equal(pre(dict(inference))[schema.STATE], clean_pre(dict(inference))[schema.STATE])
+
+
 # -- invariance ---------------------------------------------------------------------------------------
 
 
@@ -376,3 +402,20 @@ def test_optimize_for_inference_keeps_the_actions(tmp_path):
     policy.train()
     with pytest.raises(RuntimeError, match="reload"):
         policy.forward(training_batch())
+
+
+def test_the_shipped_cpu_config_parses_and_is_the_benchmarks_small_recipe():
+    """``lerobot-train --config_path=configs/gcompact_pih.json`` (docs/policy.md): LeRobot's parser
+    reads it into a GCompactConfig, with the small budget's transformer and no reference noise
+    (the measured CPU recipe, docs/policy.md 'In-simulator results and diagnosis')."""
+    import draccus
+    from lerobot.configs.train import TrainPipelineConfig
+
+    from lerobot_equicontact.cli.benchmark import BUDGETS, SMALL_MODEL
+
+    path = Path(__file__).resolve().parents[1] / "configs" / "gcompact_pih.json"
+    cfg = draccus.parse(TrainPipelineConfig, config_path=str(path), args=["--dataset.root=/tmp/converted"])
+    assert isinstance(cfg.policy, GCompactConfig) and cfg.dataset.root == "/tmp/converted"
+    assert {k: getattr(cfg.policy, k) for k in SMALL_MODEL} == SMALL_MODEL
+    assert cfg.policy.reference_noise is BUDGETS["small"].reference_noise is False
+    assert cfg.batch_size == BUDGETS["small"].batch_size

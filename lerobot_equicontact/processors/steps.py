@@ -361,6 +361,56 @@ class ReferenceNoiseStep(ProcessorStep):
         return features
 
 
+@ProcessorStepRegistry.register("equicontact/normalized_noise")
+@dataclass
+class NormalizedNoiseStep(ProcessorStep):
+    """Training-time Gaussian noise on the *normalised* ``state_key`` and action (authors' code, σ = 0.02).
+
+    Placed right after the normalizer. Like :class:`ReferenceNoiseStep` it acts only on transitions
+    that carry an action (training/validation batches); deployment observations pass through
+    untouched. ``seed`` makes the draws reproducible (``None``: torch's global RNG).
+    """
+
+    std: float = 0.02
+    state_key: str = schema.STATE
+    seed: int | None = None
+    _generator: torch.Generator | None = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not (self.std >= 0 and math.isfinite(self.std)):
+            raise ValueError(f"equicontact/normalized_noise: std must be a finite value >= 0, got {self.std}.")
+        self.reset()
+
+    def reset(self) -> None:
+        if self.seed is not None:
+            self._generator = torch.Generator().manual_seed(int(self.seed))
+
+    def _noisy(self, x: Any) -> torch.Tensor:
+        x = _as_tensor(x)
+        noise = torch.randn(x.shape, generator=self._generator, dtype=x.dtype) if self._generator is not None \
+            else torch.randn(x.shape, dtype=x.dtype)
+        return x + self.std * noise.to(x.device)
+
+    def __call__(self, transition: dict) -> dict:
+        obs, action = transition.get(TransitionKey.OBSERVATION), transition.get(TransitionKey.ACTION)
+        if obs is None or action is None or self.std == 0:
+            return transition
+        if self.state_key not in obs:
+            raise KeyError(f"equicontact/normalized_noise: observation '{self.state_key}' is missing.")
+        new = dict(transition)
+        new[TransitionKey.OBSERVATION] = {**obs, self.state_key: self._noisy(obs[self.state_key])}
+        new[TransitionKey.ACTION] = self._noisy(action)
+        return new
+
+    def get_config(self) -> dict[str, Any]:
+        return {"std": self.std, "state_key": self.state_key, "seed": self.seed}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
 @ProcessorStepRegistry.register("equicontact/gcompact_fixed_gains")
 @dataclass
 class FixedGainsStep(ProcessorStep):

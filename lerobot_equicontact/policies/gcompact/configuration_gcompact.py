@@ -26,6 +26,7 @@ chunk of 60 actions at 30 Hz, a prediction every step with temporal ensembling (
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from lerobot.configs import FeatureType, PolicyFeature, PreTrainedConfig
@@ -83,6 +84,10 @@ class GCompactConfig(ACTConfig):
             GCEV part of ``observation.state`` from ``observation.ee_pose_in_ref``. Done by the
             preprocessor step ``equicontact/gcompact_reference_noise`` before normalization, only on
             batches that carry actions (training/validation batches), never on deployment observations.
+        normalized_noise_std: at training time, add Gaussian noise of this std to the *normalised*
+            ``observation.state`` and ``action`` (the authors' code: 0.02, ``act/utils.py``). Step
+            ``equicontact/normalized_noise`` right after the normalizer, only on batches that carry
+            actions. 0 (default) disables it; the benchmark's CPU budgets train without it.
     """
 
     # Input / output structure (paper: chunk 60 at 30 Hz; queried every step, temporal ensembling).
@@ -109,6 +114,8 @@ class GCompactConfig(ACTConfig):
     reference_noise: bool = True
     reference_noise_position: float = 0.02
     reference_noise_rotation_deg: float = 8.0
+    # Training-time Gaussian noise on the normalised state and action (authors' code: 0.02; off by default).
+    normalized_noise_std: float = 0.0
 
     def __post_init__(self):
         # ACTConfig.__post_init__ rejects non-"resnet*" backbones; run the base one and ACT's checks here.
@@ -147,6 +154,9 @@ class GCompactConfig(ACTConfig):
                 raise ValueError(f"`prompt_set` must be one of {sorted(PROMPT_SETS)}, got {self.prompt_set!r}.")
         if self.reference_noise_position < 0 or self.reference_noise_rotation_deg < 0:
             raise ValueError("`reference_noise_position` and `reference_noise_rotation_deg` must be >= 0.")
+        if not (self.normalized_noise_std >= 0 and math.isfinite(self.normalized_noise_std)):
+            raise ValueError(f"`normalized_noise_std` must be a finite std >= 0 (authors' code: 0.02), "
+                             f"got {self.normalized_noise_std}.")
 
     @property
     def model_state_dim(self) -> int:

@@ -5,6 +5,7 @@ Pre-processor::
     rename_observations_processor -> to_batch_processor
     -> equicontact/reference_noise (only if ``config.reference_noise``)
     -> device_processor -> normalizer_processor
+    -> equicontact/normalized_noise (only if ``config.normalized_noise_std > 0``)
 
 Post-processor: ``unnormalizer_processor -> device_processor (cpu)``; the pick variant appends
 ``equicontact/gcompact_fixed_gains``, which writes ``log10(fixed_gains)`` into the gain columns
@@ -31,7 +32,7 @@ from lerobot.processor import PolicyAction, PolicyProcessorPipeline
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
 from lerobot_equicontact.datasets import schema
-from lerobot_equicontact.processors.steps import FixedGainsStep, ReferenceNoiseStep
+from lerobot_equicontact.processors.steps import FixedGainsStep, NormalizedNoiseStep, ReferenceNoiseStep
 
 from .configuration_gcompact import GCompactConfig
 
@@ -56,6 +57,8 @@ def make_gcompact_pre_post_processors(
             )
         )
     input_steps += [steps.to_device, steps.normalize]
+    if config.normalized_noise_std > 0:
+        input_steps.append(NormalizedNoiseStep(std=config.normalized_noise_std, state_key=schema.STATE))
     output_steps = [steps.unnormalize, steps.to_cpu]
     if config.variant == "pick":
         output_steps.append(FixedGainsStep(gains=list(config.fixed_gains)))
