@@ -405,20 +405,25 @@ def _env(tmp_path):
     return env
 
 
+def rollout_cmd(policy_dir: Path, repo_id: str, root: Path, task: str, episode_time_s: float) -> list[str]:
+    """``lerobot-equicontact rollout`` of one episodic, recorded episode on the floating simulator at 32 px."""
+    return [
+        str(LEROBOT_EQUICONTACT), "rollout", "--robot.type=equicontact_sim", "--robot.variant=floating",
+        "--robot.image_size=32", f"--policy.path={policy_dir}", "--device=cpu", "--strategy.type=episodic",
+        f"--dataset.repo_id={repo_id}", f"--dataset.root={root}", f"--dataset.single_task={task}",
+        "--dataset.num_episodes=1", f"--dataset.episode_time_s={episode_time_s:g}", "--dataset.reset_time_s=0",
+        "--dataset.push_to_hub=false", "--dataset.streaming_encoding=false", "--display_data=false",
+        "--play_sounds=false",
+    ]
+
+
 @pytest.mark.slow
 def test_rollout_cli_runs_an_ee_policy_on_the_sim_robot(tmp_path):
     if not LEROBOT_EQUICONTACT.exists():
         pytest.skip("lerobot-equicontact script not installed next to the interpreter")
     policy_dir = save_tiny_ee_policy(tmp_path / "policy")
     root = tmp_path / "rollout"
-    cmd = [
-        str(LEROBOT_EQUICONTACT), "rollout", "--robot.type=equicontact_sim", "--robot.variant=floating",
-        "--robot.image_size=32", f"--policy.path={policy_dir}", "--device=cpu", "--strategy.type=episodic",
-        "--dataset.repo_id=local/rollout_ee_test", f"--dataset.root={root}", "--dataset.single_task=insert the peg",
-        "--dataset.num_episodes=1", "--dataset.episode_time_s=2", "--dataset.reset_time_s=0",
-        "--dataset.push_to_hub=false", "--dataset.streaming_encoding=false", "--display_data=false",
-        "--play_sounds=false",
-    ]
+    cmd = rollout_cmd(policy_dir, "local/rollout_ee_test", root, "insert the peg", episode_time_s=2)
     proc = subprocess.run(cmd, env=_env(tmp_path), capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]
     from lerobot.datasets import LeRobotDataset
@@ -448,14 +453,7 @@ def test_rollout_cli_runs_a_pick_policy_on_the_sim_pick_robot_and_refuses_the_in
         pytest.skip("lerobot-equicontact script not installed next to the interpreter")
     policy_dir = save_tiny_ee_policy(tmp_path / "policy", gripper=0.8)
     root = tmp_path / "rollout"
-    cmd = [
-        str(LEROBOT_EQUICONTACT), "rollout", "--robot.type=equicontact_sim", "--robot.variant=floating",
-        "--robot.image_size=32", f"--policy.path={policy_dir}", "--device=cpu", "--strategy.type=episodic",
-        "--dataset.repo_id=local/rollout_pick_test", f"--dataset.root={root}", "--dataset.single_task=pick up the peg",
-        "--dataset.num_episodes=1", "--dataset.episode_time_s=1", "--dataset.reset_time_s=0",
-        "--dataset.push_to_hub=false", "--dataset.streaming_encoding=false", "--display_data=false",
-        "--play_sounds=false",
-    ]
+    cmd = rollout_cmd(policy_dir, "local/rollout_pick_test", root, "pick up the peg", episode_time_s=1)
     refused = subprocess.run(cmd, env=_env(tmp_path), capture_output=True, text=True, timeout=300)
     assert refused.returncode != 0 and "--robot.task=pick" in refused.stdout + refused.stderr, \
         (refused.stdout + refused.stderr)[-3000:]

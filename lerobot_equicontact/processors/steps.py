@@ -292,9 +292,31 @@ class EEToWorldActionStep(ProcessorStep):
         return out
 
 
-@ProcessorStepRegistry.register("equicontact/reference_noise")
 @dataclass
-class ReferenceNoiseStep(ProcessorStep):
+class _TrainingNoiseStep(ProcessorStep):
+    """Base of the training-time noise steps: an optional seeded generator, and the rule that only
+    transitions carrying an action (training/validation batches) are perturbed."""
+
+    seed: int | None = None
+    _generator: torch.Generator | None = field(default=None, init=False, repr=False)
+
+    def reset(self) -> None:
+        if self.seed is not None:
+            self._generator = torch.Generator().manual_seed(int(self.seed))
+
+    @staticmethod
+    def _is_training(transition: dict) -> bool:
+        return transition.get(TransitionKey.OBSERVATION) is not None and transition.get(TransitionKey.ACTION) is not None
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
+@ProcessorStepRegistry.register("equicontact/reference_noise")
+@dataclass(kw_only=True)
+class ReferenceNoiseStep(_TrainingNoiseStep):
     """Training-time reference-frame noise: re-draws the GCEV of ``state_key`` from ``ee_pose_in_ref``.
 
     A fresh perturbation per sample and per call (:func:`frames.perturb_reference`; uniform per
@@ -308,8 +330,6 @@ class ReferenceNoiseStep(ProcessorStep):
     ee_pose_in_ref_key: str = schema.EE_POSE_IN_REF
     position_noise: float = frames.DEFAULT_POSITION_NOISE
     rotation_noise_deg: float = frames.DEFAULT_ROTATION_NOISE_DEG
-    seed: int | None = None
-    _generator: torch.Generator | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.position_noise < 0 or self.rotation_noise_deg < 0:
@@ -319,14 +339,10 @@ class ReferenceNoiseStep(ProcessorStep):
             )
         self.reset()
 
-    def reset(self) -> None:
-        if self.seed is not None:
-            self._generator = torch.Generator().manual_seed(int(self.seed))
-
     def __call__(self, transition: dict) -> dict:
-        obs = transition.get(TransitionKey.OBSERVATION)
-        if obs is None or transition.get(TransitionKey.ACTION) is None:
+        if not self._is_training(transition):
             return transition
+        obs = transition[TransitionKey.OBSERVATION]
         if self.ee_pose_in_ref_key not in obs:
             raise KeyError(
                 f"equicontact/reference_noise: observation '{self.ee_pose_in_ref_key}' is missing; it is "
@@ -355,15 +371,10 @@ class ReferenceNoiseStep(ProcessorStep):
             "seed": self.seed,
         }
 
-    def transform_features(
-        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
-    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        return features
-
 
 @ProcessorStepRegistry.register("equicontact/normalized_noise")
-@dataclass
-class NormalizedNoiseStep(ProcessorStep):
+@dataclass(kw_only=True)
+class NormalizedNoiseStep(_TrainingNoiseStep):
     """Training-time Gaussian noise on the *normalised* ``state_key`` and action (authors' code, σ = 0.02).
 
     Placed right after the normalizer. Like :class:`ReferenceNoiseStep` it acts only on transitions
@@ -373,17 +384,11 @@ class NormalizedNoiseStep(ProcessorStep):
 
     std: float = 0.02
     state_key: str = schema.STATE
-    seed: int | None = None
-    _generator: torch.Generator | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not (self.std >= 0 and math.isfinite(self.std)):
             raise ValueError(f"equicontact/normalized_noise: std must be a finite value >= 0, got {self.std}.")
         self.reset()
-
-    def reset(self) -> None:
-        if self.seed is not None:
-            self._generator = torch.Generator().manual_seed(int(self.seed))
 
     def _noisy(self, x: Any) -> torch.Tensor:
         x = _as_tensor(x)
@@ -392,9 +397,9 @@ class NormalizedNoiseStep(ProcessorStep):
         return x + self.std * noise.to(x.device)
 
     def __call__(self, transition: dict) -> dict:
-        obs, action = transition.get(TransitionKey.OBSERVATION), transition.get(TransitionKey.ACTION)
-        if obs is None or action is None or self.std == 0:
+        if not self._is_training(transition) or self.std == 0:
             return transition
+        obs, action = transition[TransitionKey.OBSERVATION], transition[TransitionKey.ACTION]
         if self.state_key not in obs:
             raise KeyError(f"equicontact/normalized_noise: observation '{self.state_key}' is missing.")
         new = dict(transition)
@@ -404,11 +409,6 @@ class NormalizedNoiseStep(ProcessorStep):
 
     def get_config(self) -> dict[str, Any]:
         return {"std": self.std, "state_key": self.state_key, "seed": self.seed}
-
-    def transform_features(
-        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
-    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        return features
 
 
 @ProcessorStepRegistry.register("equicontact/gcompact_fixed_gains")
