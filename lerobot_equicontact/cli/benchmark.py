@@ -72,7 +72,7 @@ BUDGETS: dict[str, Budget] = {
     "tiny": Budget(2, 2, 2, 1, 32, "floating", TINY_MODEL, episode_length=15, force_episodes=1, eval_batch_size=1,
                    reference_noise=False, edf_steps=2, edf_scenes=2, note="smoke test only: the numbers mean nothing"),
     "small": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
-                    reference_noise=False, note="the default: about an hour on a 2-core CPU (--jobs 2)"),
+                    reference_noise=False, note="the default: 44 min on a free 2-core CPU (--jobs 2), docs/results.md"),
     "full": Budget(100, 30000, 16, 20, 128, "arm", PAPER_MODEL, force_episodes=5, eval_batch_size=10,
                    note="for a GPU machine (--device cuda): the 7-DoF arm, paper-size transformer"),
 }
