@@ -448,7 +448,8 @@ def test_rollout_cli_runs_an_ee_policy_on_the_sim_robot(tmp_path):
 def test_rollout_cli_runs_a_pick_policy_on_the_sim_pick_robot_and_refuses_the_insert_robot(tmp_path):
     """The pick variant (EE action 13 = ... + ``gripper.cmd``) on ``--robot.task=pick``: the gripper
     command reaches the robot and is recorded as the 13th EE action column; on the insert robot
-    (no gripper) the rollout stops before the simulator is built, naming the fix."""
+    (no gripper) the rollout stops before sending any action, naming the fix, and removes the empty
+    dataset it had created."""
     if not LEROBOT_EQUICONTACT.exists():
         pytest.skip("lerobot-equicontact script not installed next to the interpreter")
     policy_dir = save_tiny_ee_policy(tmp_path / "policy", gripper=0.8)

@@ -100,8 +100,6 @@ def rollout_with_equicontact_processors(cfg) -> None:
             "the robot's '.pos' joint features, which a pose-commanded robot does not have."
         )
     wrench, extras = _policy_layout(cfg.policy)
-    if extras and getattr(cfg.robot, "type", None) == "equicontact_sim" and getattr(cfg.robot, "task", "pick") != "pick":
-        _check_robot_takes({}, extras, "equicontact_sim")  # before the simulator is built
     teleop_proc, robot_action_proc, robot_obs_proc = make_equicontact_robot_processors(
         wrench=wrench, extra_action_keys=extras)
 
@@ -115,7 +113,13 @@ def rollout_with_equicontact_processors(cfg) -> None:
     try:
         _check_robot_takes(ctx.hardware.robot_wrapper.action_features, extras, getattr(cfg.robot, "type", "?"))
     except ValueError:
-        ctx.hardware.robot_wrapper.inner.disconnect()  # connected by build_rollout_context; nothing was sent to it
+        # checked on the connected robot (its action features), before any action was sent to it
+        ctx.hardware.robot_wrapper.inner.disconnect()
+        dataset = ctx.data.dataset
+        if dataset is not None and not getattr(cfg, "resume", False) and dataset.meta.total_episodes == 0:
+            import shutil
+
+            shutil.rmtree(dataset.root, ignore_errors=True)  # the empty dataset it just created, not a user's data
         raise
     names = list(ctx.data.dataset_features[ACTION]["names"])
     if ctx.data.ordered_action_keys != names:
