@@ -126,6 +126,19 @@ def make_ee_dataset(root: Path, episodes=2, frames=10):
     return root
 
 
+def tiny_train_cmd(root: Path, out: Path, steps: int) -> list[str]:
+    """``lerobot-train --policy.type=gcompact`` of a microscopic G-CompACT on :func:`make_ee_dataset`'s data."""
+    return [
+        str(Path(sys.executable).with_name("lerobot-train")), "--policy.type=gcompact",
+        "--dataset.repo_id=local/gcompact_tiny", f"--dataset.root={root}", f"--output_dir={out}",
+        f"--steps={steps}", "--batch_size=2", "--num_workers=0", f"--save_freq={steps}", "--log_freq=1",
+        "--policy.device=cpu", "--policy.push_to_hub=false", "--wandb.enable=false",
+        "--policy.pretrained_backbone_weights=null", "--policy.text_encoder=null",
+        "--policy.dim_model=32", "--policy.n_heads=2", "--policy.dim_feedforward=64", "--policy.n_encoder_layers=1",
+        "--policy.n_vae_encoder_layers=1", "--policy.latent_dim=4", "--policy.chunk_size=5",
+    ]
+
+
 @pytest.mark.slow
 def test_lerobot_train_trains_and_checkpoints_reload_param_exact(tmp_path):
     from safetensors.torch import load_file
@@ -135,15 +148,7 @@ def test_lerobot_train_trains_and_checkpoints_reload_param_exact(tmp_path):
 
     root = make_ee_dataset(tmp_path / "ds")
     out = tmp_path / "out"
-    cmd = [
-        str(Path(sys.executable).with_name("lerobot-train")), "--policy.type=gcompact",
-        "--dataset.repo_id=local/gcompact_tiny", f"--dataset.root={root}", f"--output_dir={out}",
-        "--steps=2", "--batch_size=2", "--num_workers=0", "--save_freq=2", "--log_freq=1",
-        "--policy.device=cpu", "--policy.push_to_hub=false", "--wandb.enable=false",
-        "--policy.pretrained_backbone_weights=null", "--policy.text_encoder=null",
-        "--policy.dim_model=32", "--policy.n_heads=2", "--policy.dim_feedforward=64", "--policy.n_encoder_layers=1",
-        "--policy.n_vae_encoder_layers=1", "--policy.latent_dim=4", "--policy.chunk_size=5",
-    ]
+    cmd = tiny_train_cmd(root, out, steps=2)
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "OMP_NUM_THREADS": "1"}
     run = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
     assert run.returncode == 0, run.stderr[-3000:]

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from test_gcompact_e2e import make_ee_dataset
+from test_gcompact_e2e import make_ee_dataset, tiny_train_cmd
 
 ACCELERATE = Path(sys.executable).with_name("accelerate")
 
@@ -32,13 +32,7 @@ def test_accelerate_launch_trains_gcompact_on_two_processes(tmp_path):
     cmd = [
         str(ACCELERATE), "launch", "--multi_gpu", "--num_processes=2", "--num_machines=1",
         "--main_process_port=29517", "--mixed_precision=no", "--dynamo_backend=no",
-        str(Path(sys.executable).with_name("lerobot-train")), "--policy.type=gcompact",
-        "--dataset.repo_id=local/gcompact_tiny", f"--dataset.root={root}", f"--output_dir={out}",
-        "--steps=3", "--batch_size=2", "--num_workers=0", "--save_freq=3", "--log_freq=1",
-        "--policy.device=cpu", "--policy.push_to_hub=false", "--wandb.enable=false",
-        "--policy.pretrained_backbone_weights=null", "--policy.text_encoder=null",
-        "--policy.dim_model=32", "--policy.n_heads=2", "--policy.dim_feedforward=64", "--policy.n_encoder_layers=1",
-        "--policy.n_vae_encoder_layers=1", "--policy.latent_dim=4", "--policy.chunk_size=5",
+        *tiny_train_cmd(root, out, steps=3),
     ]
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "OMP_NUM_THREADS": "1", "HF_HOME": str(tmp_path / "hf")}
     run = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600, cwd=tmp_path)
