@@ -56,8 +56,11 @@ class Budget:
     #: the CPU budgets: with wrist cameras trained from scratch for ~1000 steps the policy cannot
     #: localize the hole from vision, and with the noise on it scores 0 everywhere (docs/policy.md).
     reference_noise: bool = True
-    edf_steps: int = 1500  # Diff-EDF training steps (``train-edf``) for the full-pipeline rows
-    edf_scenes: int = 20
+    #: Diff-EDF training (``train-edf``) for the full-pipeline rows. 100 scenes / 3000 steps (5 min on
+    #: the CPU): with 20 scenes / 1500 steps the estimator overfit its scenes (0.2 mm on them, 4-8 mm
+    #: on new ones) and the rows scored 8/20 and 12/20 instead of 17/20 (docs/results.md).
+    edf_steps: int = 3000
+    edf_scenes: int = 100
     note: str = ""
 
 

@@ -20,11 +20,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--output-dir", required=True, help="checkpoint folder (config.json, model.safetensors, training_log.json)")
-    p.add_argument("--num-scenes", type=int, default=20, help="training scenes, half flat and half tilted (default 20)")
+    p.add_argument("--num-scenes", type=int, default=100,
+                   help="training scenes, half flat and half tilted (default 100; with 20 the estimator overfits them, "
+                        "docs/results.md)")
     p.add_argument("--num-any-scenes", type=int, default=0,
                    help="extra scenes with uniformly random board rotations (held up, seen from any side); "
                         "not in the paper; in docs/benchmarks.md it fixed the x135 preset, not y45/x90 (default 0)")
-    p.add_argument("--steps", type=int, default=1500, help="optimisation steps (default 1500, about 5-7 min on one CPU thread)")
+    p.add_argument("--steps", type=int, default=3000, help="optimisation steps (default 3000, about 5 min on 2 CPU threads)")
     p.add_argument("--lr", type=float, default=3e-3, help="peak learning rate (one-cycle schedule)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--source", choices=("sim", "synthetic"), default="sim",
