@@ -10,6 +10,8 @@ import argparse
 import importlib
 import sys
 
+from ..errors import USER_ERROR_EXIT, UserError
+
 SUBCOMMAND_MODULES: list[str] = [
     "lerobot_equicontact.cli.info",
     "lerobot_equicontact.cli.convert",
@@ -42,7 +44,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv  # anywhere on the line, also after the subcommand
+    argv = [a for a in argv if a != "--debug"]
     parser = build_parser()
+    parser.add_argument("--debug", action="store_true", help="show the full traceback of user errors (any position)")
     args, extra = parser.parse_known_args(argv)
     if getattr(args, "passthrough", False):  # e.g. `rollout`: LeRobot's own flags, parsed by LeRobot's parser
         args.lerobot_args = extra
@@ -51,7 +57,13 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    return int(args.func(args) or 0)
+    try:
+        return int(args.func(args) or 0)
+    except UserError as e:
+        if debug:
+            raise
+        print(f"error: {e}", file=sys.stderr)
+        return USER_ERROR_EXIT
 
 
 if __name__ == "__main__":
