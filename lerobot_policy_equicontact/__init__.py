@@ -1,7 +1,8 @@
 """Discovery shim. LeRobot imports installed distributions named ``lerobot_policy_*``; this
-module is what it imports. It loads :mod:`lerobot_equicontact`, which registers the policy,
-env, processor steps, robot and teleoperators. A failure is reported loudly on stderr, since
-LeRobot itself only logs it and later fails with "invalid choice".
+module is what it imports. It imports :mod:`lerobot_equicontact`, which registers the policy,
+env, processor steps, robot and teleoperators with the LeRobot registries the running command
+has imported (and with the others as soon as it imports them). A failure is reported loudly on
+stderr, since LeRobot itself only logs it and later fails with "invalid choice".
 """
 
 import sys
@@ -9,7 +10,6 @@ import traceback
 
 try:
     import lerobot_equicontact  # noqa: F401
-    from lerobot_equicontact import *  # noqa: F401,F403
 except Exception:  # pragma: no cover - exercised by tests through a subprocess
     sys.stderr.write(
         "\n" + "=" * 78 + "\n"

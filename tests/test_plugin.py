@@ -20,9 +20,23 @@ def test_lerobot_discovery_imports_the_package_without_flags():
         from lerobot.utils.import_utils import register_third_party_plugins
         register_third_party_plugins()
         assert "lerobot_equicontact" in sys.modules, sorted(m for m in sys.modules if "equicontact" in m)
+        # the registries LeRobot's CLIs use; each of our types registers when its registry is imported
+        import lerobot.policies, lerobot.envs.configs, lerobot.processor, lerobot.robots, lerobot.teleoperators
         import lerobot_equicontact._registry as r
         for name in r.REGISTRATION_MODULES:
             assert name in sys.modules, name
+        from lerobot.configs.policies import PreTrainedConfig
+        from lerobot.envs.configs import EnvConfig
+        from lerobot.processor.pipeline import ProcessorStepRegistry
+        from lerobot.robots.config import RobotConfig
+        from lerobot.teleoperators.config import TeleoperatorConfig
+        assert "gcompact" in PreTrainedConfig._choice_registry
+        assert "equicontact_pih" in EnvConfig._choice_registry
+        assert "equicontact_sim" in RobotConfig._choice_registry
+        assert "equicontact_spacemouse" in TeleoperatorConfig._choice_registry
+        assert "equicontact/reference_noise" in ProcessorStepRegistry.list()
+        import gymnasium as gym
+        assert "lerobot_equicontact/PegInHole-v0" in gym.registry
         print("OK", len(r.REGISTRATION_MODULES))
         """
     )
@@ -52,6 +66,60 @@ def test_failing_import_is_loud():
     )
     assert "lerobot_equicontact failed to import" in out.stderr
     assert "lerobot_equicontact._registry" in out.stderr
+
+
+LIGHT_PROBE = """
+import sys
+{code}
+heavy = [m for m in ("torch", "lerobot.policies", "lerobot.datasets", "lerobot.processor", "mujoco", "gymnasium")
+         if m in sys.modules]
+print("HEAVY=" + ",".join(heavy))
+"""
+
+
+def _heavy_after(code, *args):
+    out = subprocess.run([sys.executable, "-c", textwrap.dedent(LIGHT_PROBE).format(code=code), *args],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    line = [ln for ln in out.stdout.splitlines() if ln.startswith("HEAVY=")][-1]
+    return [m for m in line[len("HEAVY="):].split(",") if m], out
+
+
+def test_package_import_loads_neither_torch_nor_lerobot_policies():
+    heavy, _ = _heavy_after("import lerobot_equicontact, lerobot_policy_equicontact")
+    assert heavy == []
+
+
+def test_cli_help_and_subcommand_help_load_neither_torch_nor_lerobot_policies():
+    for argv in (["--help"], ["collect", "--help"], ["convert", "--help"], ["train-edf", "--help"],
+                 ["demo", "--help"], ["benchmark", "--help"], ["info", "--help"]):
+        heavy, out = _heavy_after(
+            "from lerobot_equicontact.cli.main import main\n"
+            "try:\n    main(sys.argv[1:])\nexcept SystemExit as e:\n    assert e.code == 0, e.code", *argv)
+        assert heavy == [], (argv, heavy)
+        assert "usage:" in out.stdout, argv
+
+
+def test_registration_waits_for_the_registry_and_then_happens():
+    """Nothing registers before LeRobot's registry is imported; importing it registers our type."""
+    out = run_py(
+        """
+        import sys
+        import lerobot_equicontact
+        import lerobot_equicontact._registry as r
+        assert not [m for m in r.REGISTRATION_MODULES if m in sys.modules]
+        from lerobot.robots.config import RobotConfig  # loads lerobot.robots, the trigger
+        assert "lerobot_equicontact.robots.config_equicontact_sim" in sys.modules
+        assert "equicontact_sim" in RobotConfig._choice_registry
+        assert "lerobot.policies" not in sys.modules
+        from lerobot.policies import make_policy  # the Python API users follow
+        from lerobot.configs.policies import PreTrainedConfig
+        assert "gcompact" in PreTrainedConfig._choice_registry
+        print("OK")
+        """
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().endswith("OK")
 
 
 def test_import_is_light():
