@@ -151,3 +151,27 @@ def test_cli_help_lists_subcommands():
     info = subprocess.run([venv_bin("lerobot-equicontact"), "info"], capture_output=True, text=True, timeout=300)
     assert info.returncode == 0, info.stderr
     assert "Registered through LeRobot's plugin discovery" in info.stdout
+
+
+def test_collect_convert_and_train_edf_run_without_policy_code(tmp_path):
+    """The data and perception commands do their real work without importing any LeRobot policy."""
+    world, ee, edf = tmp_path / "world", tmp_path / "ee", tmp_path / "edf"
+    runs = {
+        "collect": ["collect", "--output-repo-id", "local/w", "--root", str(world), "--episodes", "1",
+                    "--variant", "floating", "--image-size", "32", "--seed", "3"],
+        "convert": ["convert", "--repo-id", "local/w", "--root", str(world), "--output-repo-id", "local/e",
+                    "--output-root", str(ee)],
+        "train-edf": ["train-edf", "--output-dir", str(edf), "--num-scenes", "2", "--steps", "2", "--source",
+                      "synthetic", "--no-eval"],
+    }
+    code = ("from lerobot_equicontact.cli.main import main\n"
+            "rc = main(sys.argv[1:])\n"
+            "assert rc == 0, rc\n"
+            "print('POLICIES=' + str('lerobot.policies' in sys.modules))")
+    for name, argv in runs.items():
+        out = subprocess.run([sys.executable, "-c", textwrap.dedent(LIGHT_PROBE).format(code=code), *argv],
+                             capture_output=True, text=True, timeout=600,
+                             env={**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"})
+        assert out.returncode == 0, (name, out.stderr[-3000:])
+        assert "POLICIES=False" in out.stdout, (name, out.stdout[-2000:])
+    assert (ee / "meta" / "info.json").exists() and (edf / "config.json").exists()
