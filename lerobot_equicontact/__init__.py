@@ -12,6 +12,9 @@ __version__ = "0.1.0"
 from ._registry import register_all as register
 from ._registry import register_when_needed as _register_when_needed
 
+from .video_backend import install_torchcodec_warning_filter as _install_torchcodec_warning_filter
+
 _register_when_needed()
+_install_torchcodec_warning_filter()
 
 __all__ = ["__version__", "register"]
