@@ -14,6 +14,7 @@ from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from ..datasets import schema
+from ..errors import UserError
 
 GYM_ID = "lerobot_equicontact/PegInHole-v0"
 GRIPPER_OBS = "observation.gripper"  # finger opening (m), task="pick"
@@ -67,26 +68,12 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
     features_map: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
-        if self.task in (None, "PegInHole-v0"):
-            self.task = "insert"
-        if self.task not in ("insert", "pick"):
-            raise ValueError(f"task: expected 'insert' or 'pick', got {self.task!r}.")
-        if self.task == "pick" and self.policy_frame == "world_wrench":
-            raise ValueError(
-                "policy_frame='world_wrench' with task='pick': the CompACT baseline view is insertion-only; "
-                "use --env.policy_frame=world or --env.policy_frame=ee for the pick task."
-            )
-        if self.policy_frame not in ("world", "world_wrench", "ee"):
-            raise ValueError(f"policy_frame: expected 'world', 'world_wrench' or 'ee', got {self.policy_frame!r}.")
-        if self.action_type not in ("pose_gains", "pose"):
-            raise ValueError(f"action_type: expected 'pose_gains' or 'pose', got {self.action_type!r}.")
+        self._validate()
         action_dim = schema.WORLD_ACTION_DIM if self.action_type == "pose_gains" else schema.WORLD_POSE_DIM
         if self.policy_frame == "ee":
             # LeRobot's make_policy takes the policy's output features from the env config: an
             # end-effector-frame policy outputs [p, rotvec, log10 gains] (12; + gripper for pick:
             # 13); the env post-processor turns that into the env's world action.
-            if self.action_type != "pose_gains":
-                raise ValueError("policy_frame='ee' needs action_type='pose_gains' (the policy outputs gains).")
             action_dim = schema.EE_ACTION_DIM
         if self.task == "pick":
             action_dim += 1  # + gripper command (GRIPPER_KEY, last column)
@@ -108,6 +95,45 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
         for cam in self.cameras:
             self.features[f"pixels/{cam}"] = PolicyFeature(type=FeatureType.VISUAL, shape=(self.image_size, self.image_size, 3))
             self.features_map[f"pixels/{cam}"] = schema.image_key(cam)
+
+    def _validate(self) -> None:
+        """Every field, named as its flag ``--env.<field>`` (the env re-checks its keyword arguments
+        with the same helpers, :mod:`.validation`)."""
+        from . import validation as v
+        from .presets import PRESETS
+
+        if self.task in (None, "PegInHole-v0"):
+            self.task = "insert"
+        v.check_choice(self.task, "--env.task", v.TASKS)
+        v.check_choice(self.policy_frame, "--env.policy_frame", ("world", "world_wrench", "ee"))
+        if self.task == "pick" and self.policy_frame == "world_wrench":
+            raise UserError(
+                "--env.policy_frame=world_wrench with --env.task=pick: the CompACT baseline view is insertion-only; "
+                "use --env.policy_frame=world or --env.policy_frame=ee for the pick task."
+            )
+        v.check_choice(self.action_type, "--env.action_type", v.ACTION_TYPES)
+        if self.policy_frame == "ee" and self.action_type != "pose_gains":
+            raise UserError("--env.policy_frame=ee needs --env.action_type=pose_gains (the policy outputs gains).")
+        if v.check_int(self.fps, "--env.fps", 1, unit="Hz") != v.CONTROL_FPS:
+            raise UserError(f"--env.fps: the env steps at a fixed {v.CONTROL_FPS} Hz (the policy rate of its 200 Hz "
+                            f"admittance / 600 Hz physics stack), got {self.fps!r}; leave --env.fps at {v.CONTROL_FPS}.")
+        v.check_int(self.episode_length, "--env.episode_length", 1, unit="steps (30 per second)")
+        v.check_int(self.max_parallel_tasks, "--env.max_parallel_tasks", 1)
+        v.check_choice(self.variant, "--env.variant", v.VARIANTS)
+        v.check_choice(self.controller, "--env.controller", v.CONTROLLERS)
+        self.image_size = v.check_int(self.image_size, "--env.image_size", *v.IMAGE_SIZE_RANGE, unit="pixels")
+        self.cameras = list(v.check_cameras(self.cameras, "--env.cameras"))
+        v.check_choice(self.preset, "--env.preset", PRESETS)
+        kind, checkpoint = v.check_reference_for_task(self.reference, self.task, "--env.reference")
+        if kind == "diffedf":
+            v.checkpoint_source(checkpoint, "--env.reference")  # a missing directory fails here, at parse time
+        v.check_number(self.reference_position_noise, "--env.reference_position_noise", unit="m")
+        v.check_number(self.reference_rotation_noise_deg, "--env.reference_rotation_noise_deg", high=180.0, unit="deg")
+        v.check_choice(self.peg_shape, "--env.peg_shape", v.PEG_SHAPES)
+        v.check_number(self.clearance, "--env.clearance", low=0.0, low_inclusive=False, high=v.MAX_CLEARANCE,
+                       unit="m (total: hole width - peg width)")
+        v.check_choice(self.render_mode, "--env.render_mode", v.RENDER_MODES)
+        v.check_number(self.wrench_noise_std, "--env.wrench_noise_std", unit="N, N m")
 
     @property
     def package_name(self) -> str:

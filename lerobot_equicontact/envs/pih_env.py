@@ -24,8 +24,10 @@ import numpy as np
 from .. import geometry as geo
 from ..control import GACParams, GainMode, GeometricAdmittanceController, gains_for
 from ..prompts import PIH_PICK_PROMPTS, PIH_PLACE_PROMPTS
+from ..errors import UserError
 from ..reference.base import ReferenceProvider, SceneObservation
 from . import scene as sc
+from . import validation as v
 from .presets import PRESETS, sample_platform_pose, sample_start_pose
 
 CONTROL_FPS = 30
@@ -46,6 +48,7 @@ GAIN_HIGH_LINEAR = 1.0e4
 SUCCESS_DEPTH_FRACTION = 0.8
 SUCCESS_HOLD_S = 0.2
 ENTERED_DEPTH = 0.002  # the tip counts as "in the hole" below this depth (jam vs timeout)
+START_PENETRATION_TOL = 2e-4  # m; a reset whose robot/tool penetrates the board deeper than this raises
 
 
 def max_stable_gain(mass: float, damping_factor: float, dt: float, margin: float = 0.9) -> float:
@@ -105,45 +108,41 @@ class PegInHoleEnv(gym.Env):
         reference_noise: tuple[float, float] = (0.02, 8.0),
         task: str = "insert",
     ):
+        v.check_choice(variant, "variant", v.VARIANTS)
+        v.check_choice(controller, "controller", v.CONTROLLERS)
+        v.check_choice(action_type, "action_type", v.ACTION_TYPES)
+        v.check_choice(task, "task", v.TASKS)
+        v.check_choice(preset, "preset", PRESETS)
+        v.check_choice(peg_shape, "peg_shape", v.PEG_SHAPES)
+        cameras = v.check_cameras(cameras, "cameras")
+        image_size = v.check_int(image_size, "image_size", *v.IMAGE_SIZE_RANGE, unit="pixels")
+        render_size = v.check_int(render_size, "render_size", *v.RENDER_SIZE_RANGE, unit="pixels")
+        if render_mode is not None:
+            v.check_choice(render_mode, "render_mode", v.RENDER_MODES)
+        max_episode_steps = v.check_int(max_episode_steps, "max_episode_steps", 1, unit="steps")
+        clearance = v.check_number(clearance, "clearance", low=0.0, low_inclusive=False, high=v.MAX_CLEARANCE,
+                                   unit="m (total: hole width - peg width)")
+        safety_force_limit = v.check_number(safety_force_limit, "safety_force_limit", low=0.0, low_inclusive=False,
+                                            unit="N (contact force that stops the stiff controller)")
+        reference_noise = v.check_reference_noise(reference_noise, "reference_noise")
+        if not isinstance(reference, ReferenceProvider):
+            v.check_reference_for_task(reference, task, "reference")
         os.environ.setdefault("MUJOCO_GL", "egl")
         import mujoco
 
         self._mj = mujoco
-        if variant not in ("arm", "floating"):
-            raise ValueError(f"variant: expected 'arm' or 'floating', got {variant!r}.")
-        if controller not in ("gac", "stiff"):
-            raise ValueError(f"controller: expected 'gac' or 'stiff', got {controller!r}.")
-        if action_type not in ("pose_gains", "pose"):
-            raise ValueError(f"action_type: expected 'pose_gains' (15) or 'pose' (9), got {action_type!r}.")
-        if task not in ("insert", "pick"):
-            raise ValueError(f"task: expected 'insert' (peg held in the hand) or 'pick' (free peg, gripper command), got {task!r}.")
-        if preset not in PRESETS:
-            raise ValueError(f"preset: unknown {preset!r}; choose one of {sorted(PRESETS)}.")
-        cameras = tuple(cameras)
-        allowed = sc.WRIST_CAMERAS + sc.EXTERNAL_CAMERAS
-        for cam in cameras:
-            if cam not in allowed:
-                raise ValueError(f"cameras: unknown camera {cam!r}; choose from {allowed}.")
-        if not (16 <= int(image_size) <= 640):
-            raise ValueError(f"image_size: expected 16..640 pixels, got {image_size!r}.")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode: only 'rgb_array' (or None) is supported, got {render_mode!r}.")
-        if int(max_episode_steps) < 1:
-            raise ValueError(f"max_episode_steps: expected >= 1, got {max_episode_steps!r}.")
         self.variant, self.controller, self.action_type = variant, controller, action_type
-        self.cameras, self.image_size, self.render_mode = cameras, int(image_size), render_mode
-        self.render_size = int(render_size)
-        self.preset, self.peg_shape, self.clearance = preset, peg_shape, float(clearance)
-        self.max_episode_steps = int(max_episode_steps)
+        self.cameras, self.image_size, self.render_mode = cameras, image_size, render_mode
+        self.render_size = render_size
+        self.preset, self.peg_shape, self.clearance = preset, peg_shape, clearance
+        self.max_episode_steps = max_episode_steps
         self._max_episode_steps = self.max_episode_steps  # read by lerobot-eval through env.call
-        self.wrench_noise_std = float(wrench_noise_std)
         self.wrench_bias = np.zeros(6) if wrench_bias is None else np.asarray(wrench_bias, dtype=np.float64)
         if self.wrench_bias.shape != (6,) or not np.all(np.isfinite(self.wrench_bias)):
-            raise ValueError(f"wrench_bias: expected 6 finite numbers [f (N); m (N m)], got {wrench_bias!r}.")
-        if not (np.isfinite(self.wrench_noise_std) and self.wrench_noise_std >= 0):
-            raise ValueError(f"wrench_noise_std: expected a finite value >= 0, got {wrench_noise_std!r}.")
+            raise UserError(f"wrench_bias: expected 6 finite numbers [f (N); m (N m)], got {wrench_bias!r}.")
+        self.wrench_noise_std = v.check_number(wrench_noise_std, "wrench_noise_std", unit="N, N m")
         self.clip_actions = bool(clip_actions)
-        self.safety_force_limit = float(safety_force_limit)
+        self.safety_force_limit = safety_force_limit
         self.task_description = PIH_PLACE_PROMPTS[0] if task == "insert" else PIH_PICK_PROMPTS[0]
         self.task = "peg_in_hole" if task == "insert" else "peg_pick"
         self.pih_task = task
@@ -194,6 +193,9 @@ class PegInHoleEnv(gym.Env):
         self.fixed_gains = self._check_gains(gains_for(GainMode.HIGH) if fixed_gains is None else fixed_gains, "fixed_gains")
 
         self.reference_provider = self._make_reference(reference, reference_noise)
+        if self.pick is not None and self.reference_provider.needs_point_cloud:
+            raise UserError(f"reference: task='pick' needs a provider of the peg's grasp frame ('ground_truth' or "
+                            f"'noisy'); {type(self.reference_provider).__name__} estimates the platform from point clouds.")
 
         # spaces
         pose_low = np.concatenate([WORKSPACE_LOW, -np.ones(6)]).astype(np.float32)
@@ -237,40 +239,30 @@ class PegInHoleEnv(gym.Env):
 
         if isinstance(reference, ReferenceProvider):
             return reference
-        if reference == "ground_truth":
+        kind, checkpoint = v.parse_reference(reference, "reference")
+        if kind == "ground_truth":
             return GroundTruthReference()
-        if reference == "noisy":
+        if kind == "noisy":
             return NoisyGroundTruthReference(position_noise=noise[0], rotation_noise_deg=noise[1])
         # Point-cloud estimators from the external depth cameras (the paper's Algorithm 1).
-        if reference == "registration":
+        if kind == "registration":
             from ..reference import RegistrationReference
 
             return RegistrationReference()
-        if isinstance(reference, str) and reference.startswith("diffedf"):
-            _, _, checkpoint = reference.partition(":")
-            if not checkpoint:
-                raise ValueError(
-                    "reference='diffedf:<checkpoint>': name a Diff-EDF checkpoint directory or Hub repo id "
-                    "(train one with `lerobot-equicontact train-edf --output-dir DIR`)."
-                )
-            from ..reference import DiffEDFReference
+        from ..reference import DiffEDFReference
 
-            return DiffEDFReference.from_pretrained(checkpoint)
-        raise ValueError(
-            "reference: expected 'ground_truth', 'noisy', 'registration', 'diffedf:<checkpoint>' or a "
-            f"ReferenceProvider, got {reference!r}."
-        )
+        return DiffEDFReference.from_pretrained(checkpoint, field="reference (--env.reference)")
 
     def _check_gains(self, gains, name="action gains") -> np.ndarray:
         g = np.asarray(gains, dtype=np.float64)
         if g.shape != (6,):
-            raise ValueError(f"{name}: expected 6 gains (Kp xyz N/m, KR xyz N m/rad), got shape {g.shape}.")
+            raise UserError(f"{name}: expected 6 gains (Kp xyz N/m, KR xyz N m/rad), got shape {g.shape}.")
         if not np.all(np.isfinite(g)):
-            raise ValueError(f"{name}: contains NaN or Inf: {g}.")
+            raise UserError(f"{name}: contains NaN or Inf: {g}.")
         bad = (g < self.gain_low) | (g > self.gain_high)
         if np.any(bad):
             i = int(np.argmax(bad))
-            raise ValueError(
+            raise UserError(
                 f"{name}: gain {i} = {g[i]:g} is outside [{self.gain_low[i]:g}, {self.gain_high[i]:.4g}] "
                 "(upper bound: stability of the 200 Hz admittance law with the env's virtual inertia). "
                 "Gains are linear stiffnesses; decode log10 gains with control.decode_gains first."
@@ -341,23 +333,20 @@ class PegInHoleEnv(gym.Env):
         allowed = {"preset", "platform_pose", "start_pose"} | ({"peg_pose"} if self.pick is not None else set())
         unknown = {k for k in options if not str(k).startswith("lerobot_")} - allowed
         if unknown:
-            raise ValueError(f"reset options: unknown keys {sorted(unknown)}; use {', '.join(repr(k) for k in sorted(allowed))}.")
+            raise UserError(f"reset options: unknown keys {sorted(unknown)}; use {', '.join(repr(k) for k in sorted(allowed))}.")
         mj, m, d = self._mj, self.model, self.data
         preset = options.get("preset", self.preset)
         random_platform = False
         if "platform_pose" in options:
-            platform = np.asarray(options["platform_pose"], dtype=np.float64)
-            geo.check_pose(platform, "options['platform_pose']")
+            platform = v.check_single_pose(options["platform_pose"], "options['platform_pose']")
         elif preset == "random":
             random_platform = True
             platform = sample_platform_pose(self.np_random)
-        elif preset in PRESETS:
-            platform = PRESETS[preset].platform_pose
         else:
-            raise ValueError(f"options['preset']: unknown {preset!r}; choose one of {sorted(PRESETS) + ['random']}.")
+            v.check_choice(preset, "options['preset']", [*PRESETS, "random"])
+            platform = PRESETS[preset].platform_pose
         if "start_pose" in options:
-            start = np.asarray(options["start_pose"], dtype=np.float64)
-            geo.check_pose(start, "options['start_pose']")
+            start = v.check_single_pose(options["start_pose"], "options['start_pose']")
         elif self.pick is not None:
             from .pick import sample_pick_start_pose
 
@@ -368,8 +357,7 @@ class PegInHoleEnv(gym.Env):
             from .pick import sample_peg_pose
 
             if "peg_pose" in options:
-                peg_local = np.asarray(options["peg_pose"], dtype=np.float64)
-                geo.check_pose(peg_local, "options['peg_pose']")
+                peg_local = v.check_single_pose(options["peg_pose"], "options['peg_pose']")
             else:
                 peg_local = sample_peg_pose(self.np_random)
 
@@ -385,6 +373,7 @@ class PegInHoleEnv(gym.Env):
         if self.pick is not None:
             self._place_pick(peg_local)
         mj.mj_forward(m, d)
+        self._check_clear_of_platform()
         # start in equilibrium: apply the holding torques before the first sensor reading,
         # otherwise the F/T sees the tool in free fall (a fake wrench along gravity)
         self._apply_torques(self.osc.torques(d, self.ee_pose(), np.zeros(6)))
@@ -402,9 +391,6 @@ class PegInHoleEnv(gym.Env):
 
         self.reference_provider.reset(int(self.np_random.integers(2**31)))
         target = self.platform_pose if self.pick is None else self.peg_start_pose  # pick: the peg's grasp frame
-        if self.pick is not None and self.reference_provider.needs_point_cloud:
-            raise ValueError("reference: task='pick' needs a provider of the peg's grasp frame ('ground_truth' or "
-                             "'noisy'); the point-cloud providers estimate the platform, not the peg.")
         scene = SceneObservation(true_pose=target.copy(), nominal_pose=target.copy(),
                                  grasp_points=self.grasp_points())
         if self.reference_provider.needs_point_cloud:
@@ -430,7 +416,7 @@ class PegInHoleEnv(gym.Env):
             d.mocap_quat[mid] = [qd[3], qd[0], qd[1], qd[2]]
         g0 = platform @ start
         if np.any(g0[:3, 3] < WORKSPACE_LOW) or np.any(g0[:3, 3] > WORKSPACE_HIGH):
-            raise ValueError(f"start pose at {g0[:3, 3].round(3).tolist()} m is outside the workspace box; move the platform.")
+            raise UserError(f"start pose at {g0[:3, 3].round(3).tolist()} m is outside the workspace box; move the platform.")
         if self.variant == "floating":
             with geo.checks_disabled():
                 flange = g0 @ geo.se3_inverse(self._tcp_in_flange)
@@ -444,7 +430,7 @@ class PegInHoleEnv(gym.Env):
             seeds = [sc.PANDA_HOME] + [rng.uniform(sc.PANDA_Q_MIN, sc.PANDA_Q_MAX) for _ in range(10)]
             q_start, info = solve_ik(mj, m, self._scratch, self._tcp_id, g0, seeds, sc.PANDA_Q_MIN, sc.PANDA_Q_MAX)
             if q_start is None:
-                raise ValueError(
+                raise UserError(
                     f"start pose unreachable by the Panda (best IK residual {info['pos_err'] * 1000:.1f} mm, "
                     f"{np.rad2deg(info['rot_err']):.1f} deg, sigma_min {info['sigma_min']:.3f}); "
                     "choose a platform_pose/start_pose inside the arm's workspace (see PRESETS)."
@@ -452,7 +438,7 @@ class PegInHoleEnv(gym.Env):
             inserted = platform @ geo.make_pose(np.eye(3), np.array([0.0, 0.0, sc.HOLE_DEPTH]))
             q_in, info = solve_ik(mj, m, self._scratch, self._tcp_id, inserted, [q_start] + seeds[1:4], sc.PANDA_Q_MIN, sc.PANDA_Q_MAX)
             if q_in is None:
-                raise ValueError(
+                raise UserError(
                     "the inserted pose (peg at the bottom of the hole) is unreachable by the Panda for this "
                     f"platform_pose (IK residual {info['pos_err'] * 1000:.1f} mm, sigma_min {info['sigma_min']:.3f})."
                 )
@@ -461,6 +447,40 @@ class PegInHoleEnv(gym.Env):
         d.qvel[:] = 0.0
         self.platform_pose = platform.copy()
         self.start_pose = start.copy()
+
+    def _check_clear_of_platform(self) -> None:
+        """Raise unless the robot/tool (and, for ``task="pick"``, the free peg) start clear of the
+        board: MuJoCo's contacts just after placing, a penetration above ``START_PENETRATION_TOL``
+        means the start pose intersects it (the first step would then push it out with hundreds
+        of newtons, possibly into the hole)."""
+        m, d = self.model, self.data
+        platform = int(m.body("platform").id)
+        static = {0} | set(np.flatnonzero(m.body_mocapid >= 0).tolist())  # world, platform, distractors
+        peg = int(self.pick.peg_body) if self.pick is not None else -1
+        worst, pair, peg_hit = 0.0, None, False
+        for i in range(d.ncon):
+            c = d.contact[i]
+            b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
+            if (b1 == platform) == (b2 == platform):
+                continue  # not a contact with the board
+            other = b2 if b1 == platform else b1
+            if other in static or -c.dist <= max(worst, START_PENETRATION_TOL):
+                continue
+            worst, pair, peg_hit = float(-c.dist), (c.geom1, c.geom2), other == peg
+        if pair is None:
+            return
+        names = " / ".join(m.geom(g).name or f"geom {g}" for g in pair)
+        if peg_hit:
+            raise UserError(
+                f"options['peg_pose']: the free peg starts {worst * 1000:.1f} mm inside the board ({names}); "
+                "stand it on the surface (upright, z = -0.3 mm in the hole frame, as pick.sample_peg_pose does)."
+            )
+        p = self.start_pose[:3, 3] * 1000
+        raise UserError(
+            f"options['start_pose']: the tool starts {worst * 1000:.1f} mm inside the board ({names}; start at "
+            f"[{p[0]:.1f}, {p[1]:.1f}, {p[2]:.1f}] mm in the hole frame); start above the board (hole frame z < 0, "
+            "e.g. the presets' -30..-60 mm) or aligned inside the hole."
+        )
 
     def _place_pick(self, peg_local: np.ndarray) -> None:
         """Open the fingers and stand the free peg at ``platform @ peg_local`` (hole frame)."""

@@ -20,6 +20,7 @@
 
 from __future__ import annotations
 
+import os
 import warnings
 
 import numpy as np
@@ -72,14 +73,57 @@ class DiffEDFReference(ReferenceProvider):
         return self.model.config
 
     @classmethod
-    def from_pretrained(cls, pretrained_model_name_or_path: str, **kwargs) -> DiffEDFReference:
+    def from_pretrained(cls, pretrained_model_name_or_path: str, *, field: str = "checkpoint",
+                        **kwargs) -> DiffEDFReference:
         """Load a checkpoint folder or Hub repo id (``huggingface_hub`` download, honours ``HF_HUB_OFFLINE``).
 
-        Keyword arguments ``num_samples`` / ``num_steps`` go to the provider, the rest to
+        Something that exists or looks like a path (``/``, ``.``, ``~``, more than one ``/``) is a
+        folder, a ``user/name`` that is not a folder a Hub repo id
+        (:func:`lerobot_equicontact.envs.validation.checkpoint_source`). A missing folder, an
+        uncached repo offline, an unknown repo or a folder without ``model.safetensors`` raise
+        :class:`~lerobot_equicontact.errors.UserError` naming ``field`` (the caller's argument or
+        flag, e.g. ``"reference (--env.reference)"``). Keyword arguments ``num_samples`` /
+        ``num_steps`` / ``postprocess`` go to the provider, the rest to
         :meth:`DiffEDFModel.from_pretrained` (``revision``, ``cache_dir``, ``force_download``...).
         """
+        from lerobot_equicontact.envs.validation import CheckpointNotFoundError, checkpoint_source
+        from lerobot_equicontact.errors import UserError
+
         provider_kw = {k: kwargs.pop(k) for k in ("num_samples", "num_steps", "postprocess") if k in kwargs}
-        return cls(DiffEDFModel.from_pretrained(pretrained_model_name_or_path, **kwargs), **provider_kw)
+        kind, source = checkpoint_source(str(pretrained_model_name_or_path), field)
+        if kind == "path":
+            missing = [f for f in ("config.json", "model.safetensors") if not os.path.isfile(os.path.join(source, f))]
+            if missing:
+                raise CheckpointNotFoundError(
+                    f"{field}: {source} is not a Diff-EDF checkpoint (no {' or '.join(missing)}); give the folder "
+                    "written by `lerobot-equicontact train-edf --output-dir DIR` or `DiffEDFReference.save_pretrained`."
+                )
+            return cls(DiffEDFModel.from_pretrained(source, **kwargs), **provider_kw)
+        from huggingface_hub import constants as hub_constants
+        from huggingface_hub.errors import (EntryNotFoundError, LocalEntryNotFoundError, RepositoryNotFoundError,
+                                            RevisionNotFoundError)
+
+        try:
+            model = DiffEDFModel.from_pretrained(source, **kwargs)
+        except LocalEntryNotFoundError:
+            why = ("HF_HUB_OFFLINE is set (unset it, or download it first: `hf download " + source + "`)"
+                   if hub_constants.HF_HUB_OFFLINE else "the Hub could not be reached (check the connection)")
+            raise CheckpointNotFoundError(
+                f"{field}: {source!r} is not a local directory and the Hub repo {source} is not in the local cache, "
+                f"and {why}; to load a local checkpoint give its path (e.g. ./{source})."
+            ) from None
+        except RevisionNotFoundError:
+            raise CheckpointNotFoundError(f"{field}: the Hub repo {source} has no revision "
+                                          f"{kwargs.get('revision')!r}.") from None
+        except RepositoryNotFoundError:
+            raise CheckpointNotFoundError(
+                f"{field}: {source!r} is neither a local directory nor a Hub repo (or it is private: log in with "
+                "`hf auth login`); a Hub repo id looks like user/name."
+            ) from None
+        except EntryNotFoundError:
+            raise UserError(f"{field}: the Hub repo {source} has no model.safetensors; it is not a Diff-EDF "
+                            "checkpoint (push one with DiffEDFReference.save_pretrained(..., push_to_hub=True)).") from None
+        return cls(model, **provider_kw)
 
     def save_pretrained(self, save_directory, **kwargs):
         return self.model.save_pretrained(save_directory, **kwargs)

@@ -1,0 +1,210 @@
+"""Input checks of the peg-in-hole env, written once and shared by ``PegInHoleEnv`` (keyword
+arguments, reset options) and its LeRobot ``EnvConfig`` (``--env.<field>`` flags, checked when the
+config is parsed).
+
+Every check raises :class:`~lerobot_equicontact.errors.UserError` (a ``ValueError``) with a
+one-line message that starts with the field's name as the caller spells it (``image_size`` for
+the env, ``--env.image_size`` for the config) and says what is accepted.
+
+Light module: ``os``, ``re``, ``math`` and numpy only (no MuJoCo, no torch, no network).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+
+from ..errors import UserError
+
+__all__ = [
+    "CONTROL_FPS",
+    "CheckpointNotFoundError",
+    "IMAGE_SIZE_RANGE",
+    "REFERENCE_CHOICES",
+    "RENDER_SIZE_RANGE",
+    "check_cameras",
+    "check_choice",
+    "check_reference_for_task",
+    "check_reference_noise",
+    "check_int",
+    "check_number",
+    "check_single_pose",
+    "checkpoint_source",
+    "parse_reference",
+]
+
+#: The env's control rate (Hz); fixed by the physics (600 Hz) / GAC (200 Hz) / policy (30 Hz) stack.
+CONTROL_FPS = 30
+IMAGE_SIZE_RANGE = (16, 640)  # camera observations, pixels (square)
+RENDER_SIZE_RANGE = (16, 4096)  # env.render() frames, pixels (square)
+REFERENCE_CHOICES = ("ground_truth", "noisy", "registration", "diffedf:<checkpoint dir or Hub id user/name>")
+VARIANTS = ("arm", "floating")  # the embodiment: torque-controlled Panda or a floating tool
+CONTROLLERS = ("gac", "stiff")
+ACTION_TYPES = ("pose_gains", "pose")
+TASKS = ("insert", "pick")
+PEG_SHAPES = ("square", "round")
+RENDER_MODES = ("rgb_array",)
+MAX_CLEARANCE = 0.01  # m, total (hole width - peg width)
+
+# huggingface_hub's repo-id rule (validate_repo_id): letters, digits, '-', '_', '.', no leading or
+# trailing '-'/'.', no '--' or '..', at most 96 characters per part.
+_HUB_PART = r"(?!.*(--|\.\.))[A-Za-z0-9](?:[\w.-]{0,94}[A-Za-z0-9])?"
+_HUB_ID = re.compile(rf"^{_HUB_PART}/{_HUB_PART}$")
+
+
+def check_int(value: Any, name: str, low: int, high: int | None = None, unit: str = "") -> int:
+    """An integer in ``[low, high]`` (a float is accepted only when integral; bools are refused)."""
+    rng = f"{low}..{high}" if high is not None else f">= {low}"
+    unit = f" {unit}" if unit else ""
+    ok = not isinstance(value, bool | str)
+    if ok:
+        try:
+            f = float(value)
+            ok = math.isfinite(f) and f == int(f)
+        except (TypeError, ValueError):
+            ok = False
+    if not ok or int(value) < low or (high is not None and int(value) > high):
+        raise UserError(f"{name}: expected an integer {rng}{unit}, got {value!r}.")
+    return int(value)
+
+
+def check_number(value: Any, name: str, *, low: float = 0.0, high: float | None = None, low_inclusive: bool = True,
+                 unit: str = "") -> float:
+    """A finite float in ``[low, high]`` (``(low, high]`` with ``low_inclusive=False``); NaN/inf refused."""
+    try:
+        f = float(value) if not isinstance(value, bool | str) else math.nan
+    except (TypeError, ValueError):
+        f = math.nan
+    too_low = f < low or (not low_inclusive and f == low)
+    if not math.isfinite(f) or too_low or (high is not None and f > high):
+        lo = f"{'>=' if low_inclusive else '>'} {low:g}"
+        rng = f"{lo} and <= {high:g}" if high is not None else lo
+        unit = f" {unit}" if unit else ""
+        raise UserError(f"{name}: expected a finite number {rng}{unit}, got {value!r}.")
+    return f
+
+
+def check_choice(value: Any, name: str, choices: Iterable[str]) -> str:
+    choices = tuple(choices)
+    if value not in choices:
+        raise UserError(f"{name}: unknown {value!r}; choose one of {', '.join(repr(c) for c in choices)}.")
+    return value
+
+
+def check_cameras(value: Any, name: str) -> tuple[str, ...]:
+    """Camera names, each known and listed once."""
+    from .scene import EXTERNAL_CAMERAS, WRIST_CAMERAS
+
+    allowed = WRIST_CAMERAS + EXTERNAL_CAMERAS
+    cams = (value,) if isinstance(value, str) else tuple(value)
+    for cam in cams:
+        if cam not in allowed:
+            raise UserError(f"{name}: unknown camera {cam!r}; choose from {', '.join(repr(c) for c in allowed)}.")
+    dup = sorted({c for c in cams if cams.count(c) > 1})
+    if dup:
+        raise UserError(f"{name}: camera {dup[0]!r} is listed twice; give each camera once.")
+    return cams
+
+
+def check_reference_noise(value: Any, name: str) -> tuple[float, float]:
+    """``(position noise m >= 0, rotation noise deg in [0, 180])`` of the ``"noisy"`` reference."""
+    try:
+        pos, rot = value
+    except (TypeError, ValueError):
+        raise UserError(f"{name}: expected (position noise in m, rotation noise in deg), got {value!r}.") from None
+    return (check_number(pos, f"{name}[0] (position noise)", unit="m"),
+            check_number(rot, f"{name}[1] (rotation noise)", high=180.0, unit="deg"))
+
+
+def check_single_pose(value: Any, name: str) -> np.ndarray:
+    """One 4x4 rigid transform (rotation block orthonormal with det +1, last row ``[0, 0, 0, 1]``)."""
+    from .. import geometry as geo
+
+    try:
+        g = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise UserError(f"{name}: expected one 4x4 homogeneous pose (numbers), got {type(value).__name__}: {e}.") from None
+    if g.shape != (4, 4):
+        hint = " (a batch: pass one pose per reset)" if g.ndim > 2 and g.shape[-2:] == (4, 4) else ""
+        raise UserError(f"{name}: expected one 4x4 homogeneous pose [[R, p], [0, 0, 0, 1]], got shape {g.shape}{hint}.")
+    try:
+        geo.check_pose(g, name)
+    except UserError:
+        raise
+    except ValueError as e:
+        raise UserError(f"{e} Pass a rigid transform [[R, p], [0, 0, 0, 1]] (R a rotation, metres).") from None
+    return g
+
+
+def parse_reference(value: Any, name: str) -> tuple[str, str | None]:
+    """``(kind, checkpoint)`` of a reference string; ``checkpoint`` only for ``"diffedf:<...>"``.
+
+    ``kind`` is one of ``ground_truth``, ``noisy``, ``registration``, ``diffedf``.
+    """
+    choices = ", ".join(repr(c) for c in REFERENCE_CHOICES)
+    if not isinstance(value, str):
+        raise UserError(f"{name}: expected one of {choices} or a ReferenceProvider, got {value!r}.")
+    if value in ("ground_truth", "noisy", "registration"):
+        return value, None
+    kind, sep, checkpoint = value.partition(":")
+    if kind.strip() == "diffedf":
+        if not checkpoint.strip():
+            raise UserError(
+                f"{name}: {value!r} names no checkpoint; use diffedf:<checkpoint>, a checkpoint directory "
+                "(diffedf:./edf) or a Hub repo id (diffedf:user/name); train one with `lerobot-equicontact train-edf --output-dir DIR`."
+            )
+        return "diffedf", checkpoint.strip()
+    raise UserError(f"{name}: unknown reference {value!r}; choose one of {choices}.")
+
+
+class CheckpointNotFoundError(UserError, FileNotFoundError):
+    """A checkpoint that is neither a directory nor a reachable Hub repo (a user error and a
+    ``FileNotFoundError``, what ``huggingface_hub`` raises for an uncached repo offline)."""
+
+
+def check_reference_for_task(value: Any, task: str, name: str) -> tuple[str, str | None]:
+    """:func:`parse_reference`, and refuse the point-cloud providers for ``task="pick"``."""
+    kind, checkpoint = parse_reference(value, name)
+    if task == "pick" and kind in ("registration", "diffedf"):
+        raise UserError(f"{name}: task='pick' needs a provider of the peg's grasp frame ('ground_truth' or 'noisy'); "
+                        f"{value!r} estimates the platform from point clouds, not the peg.")
+    return kind, checkpoint
+
+
+def _looks_like_path(s: str) -> bool:
+    if s.startswith(("/", ".", "~")) or s.endswith("/"):
+        return True
+    if any(sep in s for sep in {os.sep, os.altsep or "/", "\\"} - {"/"}):  # an OS separator other than '/'
+        return True
+    if re.match(r"^[A-Za-z]:", s):  # a Windows drive
+        return True
+    return s.count("/") > 1
+
+
+def checkpoint_source(checkpoint: str, name: str) -> tuple[str, str]:
+    """``("path", directory)`` or ``("hub", repo_id)`` for a checkpoint string, as users expect.
+
+    A path is something that exists, or that looks like one (starts with ``/``, ``.`` or ``~``,
+    has more than one ``/``, an OS separator other than ``/``, or a drive letter); a missing path
+    raises, naming ``name`` and the directory. Otherwise a valid ``user/name`` is a Hub repo id
+    (resolved later, by the loader). Anything else raises.
+    """
+    s = str(checkpoint)
+    expanded = os.path.expanduser(s)
+    if os.path.exists(expanded):
+        if not os.path.isdir(expanded):
+            raise UserError(f"{name}: {s!r} is a file; name the checkpoint directory (the folder written by "
+                            "`lerobot-equicontact train-edf --output-dir DIR`, with config.json and model.safetensors).")
+        return "path", expanded
+    if _looks_like_path(s) or not _HUB_ID.match(s):
+        why = "does not exist" if _looks_like_path(s) else "does not exist and is not a Hub repo id"
+        raise CheckpointNotFoundError(
+            f"{name}: the checkpoint directory {os.path.abspath(expanded)} {why}; give an existing directory "
+            "(`lerobot-equicontact train-edf --output-dir DIR` writes one) or a Hub repo id such as user/name."
+        )
+    return "hub", s
