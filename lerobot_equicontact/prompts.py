@@ -1,9 +1,12 @@
 """Task prompts of the paper's appendix ("Text Prompts"), used as LeRobot task strings.
 
 Training uses each episode's own string; at inference G-CompACT feeds the mean text embedding of
-the whole set (paper, Sec. Implementation details). The PiH placing list is the paper's full list
-(18 strings, two of which appear twice in the paper; duplicates are kept out here). Only 3 of the
-13 picking prompts are published.
+the whole set (paper, Sec. Implementation details). Every string is verbatim the paper's (appendix,
+Implementation Details > Text Prompts; ``tests/test_prompts.py`` compares them). The PiH placing
+list is the paper's full list in its order: 18 items, of which the 15th repeats the 1st and is kept
+out here (17 strings; the 2nd and the 16th differ in word order, "cylindrical yellow" / "yellow
+cylindrical", and are both kept). Only 3 of the 13 picking prompts are published (the third has no
+final period in the paper either). The screwing and wiping prompts are not shipped (no such task).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ PIH_PLACE_PROMPTS: tuple[str, ...] = (
     "Peg-in-hole task: yellow plastic peg and light-gray round hole with blue tape around the board.",
     "A cylindrical yellow peg entering a light-gray circular recess with a blue tape border.",
     "A yellow peg being aligned with a light-gray target that has blue markings on a flat surface.",
+    "A yellow cylindrical peg inserted into a round light-gray hole on a square board with blue tape edges.",
     "A yellow peg reoriented to align with a light-gray circular hole bordered with blue tape.",
     "A yellow cylindrical peg re-aligning to fit into a round light-gray hole with blue tape edges.",
 )
