@@ -243,22 +243,22 @@ def test_bad_inputs_raise_clear_errors(rng):
     g = random_poses(rng, 3)
     bad_rot = g.copy()
     bad_rot[0, :3, :3] *= 1.1
-    with pytest.raises(ValueError, match=r"g \(rotation block\): not orthonormal"):
+    with pytest.raises(ValueError, match=r"^gcev: g \(rotation block\) is not orthonormal"):
         geo.gcev(bad_rot, g)
     nan = g.copy()
     nan[1, 0, 3] = np.nan
-    with pytest.raises(ValueError, match="g_ref: .*NaN"):
+    with pytest.raises(ValueError, match="^gcev: g_ref contains NaN"):
         geo.gcev(g, nan)
-    with pytest.raises(ValueError, match=r"expected shape \(\.\.\., 4, 4\)"):
+    with pytest.raises(ValueError, match=r"^se3_inverse: g must have shape \(\.\.\., 4, 4\)"):
         geo.se3_inverse(np.eye(3))
     reflection = np.diag([1.0, 1.0, -1.0])
-    with pytest.raises(ValueError, match="determinant"):
+    with pytest.raises(ValueError, match="^so3_log: R has determinant -1"):
         geo.so3_log(reflection)
-    with pytest.raises(ValueError, match="hat"):
+    with pytest.raises(ValueError, match="^hat: x must have shape"):
         geo.hat(np.zeros(4))
-    with pytest.raises(ValueError, match="zero-norm"):
+    with pytest.raises(ValueError, match="^quat_to_matrix: q is a zero quaternion"):
         geo.quat_to_matrix(np.zeros(4))
-    with pytest.raises(ValueError, match="kp"):
+    with pytest.raises(ValueError, match="^elastic_wrench: kp must be"):
         geo.elastic_wrench(g, g, np.ones(4), np.ones(3))
     # the checks can be switched off for hot loops
     with geo.checks_disabled():

@@ -6,6 +6,33 @@ Every function is batched over leading dimensions and accepts numpy arrays or to
 Conventions: poses are ``(..., 4, 4)`` homogeneous matrices; twists and wrenches are ordered
 linear first (``[v; w]``, ``[f; m]``); quaternions are **(x, y, z, w)**; ``rot6d`` is the first
 two columns of ``R``. See :mod:`.lie`, :mod:`.rotations`, :mod:`.layouts`, :mod:`.invariants`.
+
+Inputs (rules implemented once, in :mod:`._backend` and :mod:`.checks`):
+
+* **Types.** Lists, scalars and integer/bool arrays are read as floats. Complex, string, object
+  or ragged inputs raise. With several array arguments (``act_on_wrench(g, F)``,
+  ``elastic_wrench(g, g_d, kp, kr)``, ...) **torch wins**: if any argument is a tensor, the others
+  are converted to a tensor on its device, with the torch arguments' floating dtype (float32 with
+  float64 gives float64, as in numpy); numpy-only calls promote the same way. Lists and integer
+  arrays take that dtype. Tensors on two devices raise.
+* **Shapes** (always checked): each argument's trailing dimensions (``(..., 4, 4)`` poses,
+  ``(..., 3, 3)`` rotations, ``(..., 3)`` rotation vectors, ``(..., 6)`` twists/wrenches, ...),
+  and that the leading batch dimensions of the arguments broadcast. Empty batches are allowed
+  and give empty results.
+* **Values** (checked while checks are enabled, the default): every input is finite (no
+  NaN/inf); rotations and the rotation block of poses are orthonormal with ``det = +1`` within
+  ``checks.ORTHO_ATOL`` = 1e-4, and poses end with the row ``[0, 0, 0, 1]``; rotation vectors
+  have a norm that does not overflow; ``rot6d`` columns are not zero/parallel; quaternions are
+  not zero (they are normalised); weights are non-negative with a positive sum.
+  ``make_pose`` only assembles (its ``R`` is checked by whatever consumes the pose); gains are
+  checked for shape and finiteness only. ``set_checks(False)`` / ``checks_disabled()`` switch the
+  value checks off for hot loops that validated their inputs already (the simulator, training
+  pipelines): invalid values then give NaN or meaningless results, never a check error.
+* **Errors** are one ``ValueError`` whose message starts with the function and the argument
+  and says what is expected, e.g. ``act_on_wrench: F contains NaN/inf; ...``,
+  ``so3_log: R is not orthonormal (max |R^T R - I| = 0.21 > 0.0001). ...``,
+  ``gcev: the batch dimensions of the inputs do not broadcast (g (3,), g_ref (2,)); ...``.
+  The public ``check_pose``/``check_rotation`` helpers print the label they are given instead.
 """
 
 from .alignment import kabsch, principal_frame, rotation_angle, rotation_mean

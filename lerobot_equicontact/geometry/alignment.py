@@ -10,42 +10,38 @@ from __future__ import annotations
 
 from typing import Any
 
-from ._backend import as_array, backend
-from .checks import check_finite, check_shape
-from .lie import make_pose
-from .rotations import project_to_rotation
+from ._backend import as_array, as_arrays, backend, numel
+from .checks import check_batch, check_finite, check_rotation, check_shape
+from .lie import _make_pose
+from .rotations import _project_to_rotation
 
 
-def _weights(w: Any, like: Any, n_axis: int) -> Any:
+def _with_weights(fn: str, name: str, x: Any, weights: Any) -> tuple[Any, Any]:
+    """Convert ``x`` and its optional ``weights`` together (one backend/dtype/device)."""
+    if weights is None:
+        return as_array(x, f"{fn}: {name}"), None
+    return as_arrays(fn, **{name: x, "weights": weights})
+
+
+def _weights(fn: str, w: Any, like: Any) -> Any:
     """Weights ``(..., N)`` normalised to sum 1 (uniform when ``w`` is None)."""
     xp = backend(like)
     if w is None:
         w = xp.ones_like(like[..., 0])
     else:
-        w = as_array(w)
-        if xp.name == "torch":
-            import torch
-
-            w = torch.as_tensor(w, dtype=like.dtype, device=like.device)
-        else:
-            w = w.astype(like.dtype)
-        if w.shape != like.shape[:-1]:
-            raise ValueError(f"weights: expected shape {tuple(like.shape[:-1])}, got {tuple(w.shape)}.")
-        if checks_min(w, xp) < 0:
-            raise ValueError("weights: must be non-negative.")
+        if tuple(w.shape) != tuple(like.shape[:-1]):
+            raise ValueError(f"{fn}: weights must have shape {tuple(like.shape[:-1])}, got {tuple(w.shape)}.")
+        check_finite(w, f"{fn}: weights")
+        if _min(w, xp) < 0:
+            raise ValueError(f"{fn}: weights must be non-negative.")
     s = xp.sum(w, -1, keepdims=True)
-    if checks_min(s, xp) <= 0:
-        raise ValueError("weights: sum to zero; give at least one positive weight.")
+    if _min(s, xp) <= 0:
+        raise ValueError(f"{fn}: weights sum to zero; give at least one positive weight.")
     return w / s
 
 
-def checks_min(x: Any, xp: Any) -> float:
-    return xp.to_float(x.min()) if _numel(x) else 0.0
-
-
-def _numel(x: Any) -> int:
-    n = getattr(x, "numel", None)
-    return int(n()) if callable(n) else int(x.size)
+def _min(x: Any, xp: Any) -> float:
+    return xp.to_float(x.min()) if numel(x) else 0.0
 
 
 def kabsch(P: Any, Q: Any, weights: Any = None) -> Any:
@@ -56,22 +52,25 @@ def kabsch(P: Any, Q: Any, weights: Any = None) -> Any:
     ``R = proj_SO3(H^T)`` and ``p = q̄ - R p̄``. Left-equivariant in ``Q``:
     ``kabsch(P, g Q) = g kabsch(P, Q)``.
     """
-    P, Q = as_array(P), as_array(Q)
-    check_shape(P, (3,), "P")
-    check_shape(Q, (3,), "Q")
-    check_finite(P, "P")
-    check_finite(Q, "Q")
+    if weights is None:
+        P, Q = as_arrays("kabsch", P=P, Q=Q)
+    else:
+        P, Q, weights = as_arrays("kabsch", P=P, Q=Q, weights=weights)
+    check_shape(P, (3,), "kabsch: P")
+    check_shape(Q, (3,), "kabsch: Q")
     if tuple(P.shape) != tuple(Q.shape):
         raise ValueError(f"kabsch: P {tuple(P.shape)} and Q {tuple(Q.shape)} must have the same shape.")
-    if P.shape[-2] < 3:
-        raise ValueError(f"kabsch: need at least 3 point pairs, got {P.shape[-2]}.")
+    if P.ndim < 2 or P.shape[-2] < 3:
+        raise ValueError(f"kabsch: need at least 3 point pairs (..., N >= 3, 3), got shape {tuple(P.shape)}.")
+    check_finite(P, "kabsch: P")
+    check_finite(Q, "kabsch: Q")
     xp = backend(P)
-    w = _weights(weights, P, -2)
+    w = _weights("kabsch", weights, P)
     pc = xp.einsum("...n,...ni->...i", w, P)
     qc = xp.einsum("...n,...ni->...i", w, Q)
     H = xp.einsum("...n,...ni,...nj->...ij", w, P - pc[..., None, :], Q - qc[..., None, :])
-    R = project_to_rotation(xp.swap(H))
-    return make_pose(R, qc - xp.einsum("...ij,...j->...i", R, pc))
+    R = _project_to_rotation(xp.swap(H))
+    return _make_pose(R, qc - xp.einsum("...ij,...j->...i", R, pc))
 
 
 def rotation_mean(R: Any, weights: Any = None) -> Any:
@@ -81,21 +80,25 @@ def rotation_mean(R: Any, weights: Any = None) -> Any:
     ``Rotation.mean`` returns (up to its quaternion formulation). Equivariant on both sides:
     ``mean(A R_k B) = A mean(R_k) B``.
     """
-    R = as_array(R)
-    check_shape(R, (3, 3), "R")
+    R, weights = _with_weights("rotation_mean", "R", R, weights)
+    check_shape(R, (3, 3), "rotation_mean: R")
     if R.ndim < 3 or R.shape[-3] == 0:
-        raise ValueError("rotation_mean: expected a non-empty stack of rotations (..., K, 3, 3).")
+        raise ValueError(
+            f"rotation_mean: R must be a non-empty stack of rotations (..., K >= 1, 3, 3), got shape {tuple(R.shape)}."
+        )
+    check_rotation(R, "rotation_mean: R")
     xp = backend(R)
-    w = _weights(weights, R[..., 0], -1)  # (..., K)
+    w = _weights("rotation_mean", weights, R[..., 0])  # (..., K)
     M = xp.einsum("...k,...kij->...ij", w, R)
-    return project_to_rotation(M)
+    return _project_to_rotation(M)
 
 
 def rotation_angle(R1: Any, R2: Any) -> Any:
     """Geodesic angle (rad, in [0, pi]) between rotations: ``arccos((tr(R1^T R2) - 1) / 2)``."""
-    R1, R2 = as_array(R1), as_array(R2)
-    check_shape(R1, (3, 3), "R1")
-    check_shape(R2, (3, 3), "R2")
+    R1, R2 = as_arrays("rotation_angle", R1=R1, R2=R2)
+    check_rotation(R1, "rotation_angle: R1")
+    check_rotation(R2, "rotation_angle: R2")
+    check_batch("rotation_angle", R1=tuple(R1.shape[:-2]), R2=tuple(R2.shape[:-2]))
     xp = backend(R1)
     c = (xp.einsum("...ij,...ij->...", R1, R2) - 1.0) / 2.0
     return xp.arccos(xp.clip(c, -1.0, 1.0))
@@ -115,13 +118,13 @@ def principal_frame(points: Any, weights: Any = None, eps: float = 1e-12) -> Any
     (a square board has two equal in-plane variances) the in-plane axes are arbitrary but still
     deterministic; callers must treat the frame as an initial guess only.
     """
-    X = as_array(points)
-    check_shape(X, (3,), "points")
-    check_finite(X, "points")
-    if X.shape[-2] < 3:
-        raise ValueError(f"principal_frame: need at least 3 points, got {X.shape[-2]}.")
+    X, weights = _with_weights("principal_frame", "points", points, weights)
+    check_shape(X, (3,), "principal_frame: points")
+    if X.ndim < 2 or X.shape[-2] < 3:
+        raise ValueError(f"principal_frame: need at least 3 points (..., N >= 3, 3), got shape {tuple(X.shape)}.")
+    check_finite(X, "principal_frame: points")
     xp = backend(X)
-    w = _weights(weights, X, -2)
+    w = _weights("principal_frame", weights, X)
     c = xp.einsum("...n,...ni->...i", w, X)
     D = X - c[..., None, :]
     C = xp.einsum("...n,...ni,...nj->...ij", w, D, D)
@@ -149,7 +152,7 @@ def principal_frame(points: Any, weights: Any = None, eps: float = 1e-12) -> Any
     m3_e3 = xp.einsum("...n,...n->...", w, xp.einsum("...ni,...i->...n", D, e3) ** 3)
     flip = xp.where(m3_e3 < 0, -xp.ones_like(m3_e3), xp.ones_like(m3_e3))[..., None]
     R = xp.stack([e1 * flip, e2, e3 * flip], -1)
-    return make_pose(R, c)
+    return _make_pose(R, c)
 
 
 __all__ = ["kabsch", "rotation_mean", "rotation_angle", "principal_frame"]

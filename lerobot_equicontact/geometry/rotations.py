@@ -14,77 +14,89 @@ from __future__ import annotations
 
 from typing import Any
 
-from ._backend import as_array, backend
-from .checks import check_finite, check_rotation, check_shape, checks_enabled
-from .lie import so3_exp, so3_log
+from ._backend import as_array, backend, numel
+from .checks import check_finite, check_rotation, check_rotvec, check_shape, checks_enabled, cross
+from .lie import _arange, _so3_exp, _so3_log
 
 
 def rotvec_to_matrix(rotvec: Any) -> Any:
     """Rotation vector ``(..., 3)`` -> matrix ``(..., 3, 3)`` (same as :func:`so3_exp`)."""
-    return so3_exp(rotvec)
+    rotvec = as_array(rotvec, "rotvec_to_matrix: rotvec")
+    check_rotvec(rotvec, "rotvec_to_matrix: rotvec")
+    return _so3_exp(rotvec)
 
 
 def matrix_to_rotvec(R: Any) -> Any:
     """Matrix ``(..., 3, 3)`` -> rotation vector ``(..., 3)``, angle in [0, pi] (same as :func:`so3_log`)."""
-    return so3_log(R)
+    R = as_array(R, "matrix_to_rotvec: R")
+    check_rotation(R, "matrix_to_rotvec: R")
+    return _so3_log(R)
 
 
 def matrix_to_rot6d(R: Any) -> Any:
     """Matrix ``(..., 3, 3)`` -> ``(..., 6)`` = first column then second column."""
-    R = as_array(R)
-    check_rotation(R, "R")
-    xp = backend(R)
-    return xp.cat([R[..., :, 0], R[..., :, 1]], -1)
+    R = as_array(R, "matrix_to_rot6d: R")
+    check_rotation(R, "matrix_to_rot6d: R")
+    return _matrix_to_rot6d(R)
 
 
-def _cross(a: Any, b: Any, xp: Any) -> Any:
-    return xp.stack(
-        [a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-         a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-         a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]],
-        -1,
-    )
+def _matrix_to_rot6d(R: Any) -> Any:
+    return backend(R).cat([R[..., :, 0], R[..., :, 1]], -1)
 
 
-def rot6d_to_matrix(x: Any, eps: float = 1e-6) -> Any:
+#: Smallest accepted norm of the first rot6d column, and of the second column's part orthogonal
+#: to the first relative to ``max(1, |second column|)``.
+ROT6D_EPS = 1e-6
+
+
+def rot6d_to_matrix(x: Any, eps: float = ROT6D_EPS) -> Any:
     """``(..., 6)`` -> rotation matrix by Gram-Schmidt on the two columns.
 
-    Raises ``ValueError`` if a column is (near) zero or the two columns are (near) parallel,
-    since no rotation is then defined.
+    Raises ``ValueError`` if the first column is (near) zero or the two columns are (near)
+    parallel (the second column's component orthogonal to the first is below
+    ``eps * max(1, |a2|)``), since no rotation is then defined.
     """
-    x = as_array(x)
-    check_shape(x, (6,), "rot6d")
-    check_finite(x, "rot6d")
+    x = as_array(x, "rot6d_to_matrix: x")
+    check_shape(x, (6,), "rot6d_to_matrix: x")
+    check_finite(x, "rot6d_to_matrix: x")
+    return _rot6d_to_matrix(x, "rot6d_to_matrix: x", eps)
+
+
+def _rot6d_to_matrix(x: Any, name: str, eps: float = ROT6D_EPS) -> Any:
     xp = backend(x)
     a1, a2 = x[..., :3], x[..., 3:]
     n1 = xp.norm(a1, -1, keepdims=True)
     b1 = a1 / xp.clip(n1, eps, None)
     u2 = a2 - xp.sum(b1 * a2, -1, keepdims=True) * b1
     n2 = xp.norm(u2, -1, keepdims=True)
-    if checks_enabled() and _numel(n1) and min(xp.to_float(n1.min()), xp.to_float(n2.min())) < eps:
-        raise ValueError(
-            "rot6d: degenerate 6D rotation (a zero column, or two parallel columns); "
-            "expected the first two columns of a rotation matrix."
-        )
+    if checks_enabled() and numel(n1):
+        scale = xp.maximum(xp.norm(a2, -1, keepdims=True), xp.ones_like(n2))
+        if xp.to_float(n1.min()) < eps or xp.to_float((n2 / scale).min()) < eps:
+            raise ValueError(
+                f"{name} is a degenerate 6D rotation (a zero first column, or two parallel columns); "
+                "expected the first two columns [R[:, 0]; R[:, 1]] of a rotation matrix."
+            )
     b2 = u2 / xp.clip(n2, eps, None)
-    b3 = _cross(b1, b2, xp)
+    b3 = cross(b1, b2)
     return xp.stack([b1, b2, b3], -1)
 
 
-def _numel(x: Any) -> int:
-    n = getattr(x, "numel", None)
-    return int(n()) if callable(n) else int(x.size)
-
-
 def quat_to_matrix(q: Any) -> Any:
-    """Quaternion ``(..., 4)`` in **(x, y, z, w)** order -> matrix. The quaternion is normalised first."""
-    q = as_array(q)
-    check_shape(q, (4,), "quat")
-    check_finite(q, "quat")
+    """Quaternion ``(..., 4)`` in **(x, y, z, w)** order -> matrix. The quaternion is normalised first.
+
+    Raises ``ValueError`` for a (near) zero quaternion (norm below 1e-8), which has no rotation.
+    """
+    q = as_array(q, "quat_to_matrix: q")
+    check_shape(q, (4,), "quat_to_matrix: q")
+    check_finite(q, "quat_to_matrix: q")
+    return _quat_to_matrix(q, "quat_to_matrix: q")
+
+
+def _quat_to_matrix(q: Any, name: str) -> Any:
     xp = backend(q)
     n = xp.norm(q, -1, keepdims=True)
-    if checks_enabled() and _numel(n) and xp.to_float(n.min()) < 1e-8:
-        raise ValueError("quat: zero-norm quaternion; expected unit quaternions in (x, y, z, w) order.")
+    if checks_enabled() and numel(n) and xp.to_float(n.min()) < 1e-8:
+        raise ValueError(f"{name} is a zero quaternion (norm < 1e-8); expected unit quaternions in (x, y, z, w) order.")
     q = q / n
     x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     rows = [
@@ -101,8 +113,12 @@ def matrix_to_quat(R: Any) -> Any:
     Shepperd's method: the largest of the four candidate denominators is used, so the result
     is accurate for every rotation, including 180-degree ones.
     """
-    R = as_array(R)
-    check_rotation(R, "R")
+    R = as_array(R, "matrix_to_quat: R")
+    check_rotation(R, "matrix_to_quat: R")
+    return _matrix_to_quat(R)
+
+
+def _matrix_to_quat(R: Any) -> Any:
     xp = backend(R)
     m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
     tr = m00 + m11 + m22
@@ -118,59 +134,62 @@ def matrix_to_quat(R: Any) -> Any:
     )  # (..., 4, 4): candidate c has its "big" entry at index [3, 0, 1, 2][c]
     big = xp.stack([1 + tr, 1 + m00 - m11 - m22, 1 + m11 - m00 - m22, 1 + m22 - m00 - m11], -1)
     k = xp.argmax(big, -1)
-    onehot = (xp.expand_dims(k, -1) == _arange4(k, xp)) * xp.ones_like(big)
+    onehot = (xp.expand_dims(k, -1) == _arange(4, k, xp)) * xp.ones_like(big)
     q = xp.einsum("...c,...ci->...i", onehot, cands)
     q = q / xp.norm(q, -1, keepdims=True)
     s = xp.where(q[..., 3:4] < 0, -xp.ones_like(q[..., 3:4]), xp.ones_like(q[..., 3:4]))
     return q * s
 
 
-def _arange4(like: Any, xp: Any) -> Any:
-    if xp.name == "torch":
-        import torch
-
-        return torch.arange(4, device=like.device)
-    import numpy as np
-
-    return np.arange(4)
-
-
 def rot_x(angle: Any) -> Any:
-    """Rotation about x by ``angle`` rad (batched)."""
-    return _axis_rotation(angle, 0)
+    """Rotation about x by ``angle`` rad (batched: ``(...,) -> (..., 3, 3)``)."""
+    return _axis_rotation(_checked_angle(angle, "rot_x: angle"), 0)
 
 
 def rot_y(angle: Any) -> Any:
-    """Rotation about y by ``angle`` rad (batched)."""
-    return _axis_rotation(angle, 1)
+    """Rotation about y by ``angle`` rad (batched: ``(...,) -> (..., 3, 3)``)."""
+    return _axis_rotation(_checked_angle(angle, "rot_y: angle"), 1)
 
 
 def rot_z(angle: Any) -> Any:
-    """Rotation about z by ``angle`` rad (batched)."""
-    return _axis_rotation(angle, 2)
+    """Rotation about z by ``angle`` rad (batched: ``(...,) -> (..., 3, 3)``)."""
+    return _axis_rotation(_checked_angle(angle, "rot_z: angle"), 2)
+
+
+def _checked_angle(angle: Any, name: str) -> Any:
+    angle = as_array(angle, name)
+    check_finite(angle, name)
+    return angle
 
 
 def _axis_rotation(angle: Any, axis: int) -> Any:
-    angle = as_array(angle)
     xp = backend(angle)
     z = xp.zeros_like(angle)
     parts = [z, z, z]
     parts[axis] = angle
-    return so3_exp(xp.stack(parts, -1))
+    return _so3_exp(xp.stack(parts, -1))
 
 
 def euler_xyz_to_matrix(angles: Any) -> Any:
     """Extrinsic x-y-z Euler angles ``(..., 3)`` rad -> ``Rz(c) @ Ry(b) @ Rx(a)`` (scipy ``"xyz"``)."""
-    angles = as_array(angles)
-    check_shape(angles, (3,), "angles")
+    angles = as_array(angles, "euler_xyz_to_matrix: angles")
+    check_shape(angles, (3,), "euler_xyz_to_matrix: angles")
+    check_finite(angles, "euler_xyz_to_matrix: angles")
     xp = backend(angles)
-    return xp.matmul(rot_z(angles[..., 2]), xp.matmul(rot_y(angles[..., 1]), rot_x(angles[..., 0])))
+    return xp.matmul(
+        _axis_rotation(angles[..., 2], 2), xp.matmul(_axis_rotation(angles[..., 1], 1), _axis_rotation(angles[..., 0], 0))
+    )
 
 
 def project_to_rotation(M: Any) -> Any:
     """Nearest rotation matrix to ``M`` in the Frobenius norm (SVD projection, det = +1)."""
-    M = as_array(M)
-    check_shape(M, (3, 3), "M")
+    M = as_array(M, "project_to_rotation: M")
+    check_shape(M, (3, 3), "project_to_rotation: M")
+    check_finite(M, "project_to_rotation: M")
+    return _project_to_rotation(M)
+
+
+def _project_to_rotation(M: Any) -> Any:
     xp = backend(M)
     if xp.name == "torch":
         import torch
@@ -199,6 +218,7 @@ __all__ = [
     "rot_z",
     "euler_xyz_to_matrix",
     "project_to_rotation",
+    "matrix_to_euler_xyz",
 ]
 
 
@@ -209,8 +229,8 @@ def matrix_to_euler_xyz(R: Any) -> Any:
     ``[-pi/2, pi/2]``; at the gimbal lock (``|cos b| ~ 0``) ``a`` is set to 0 and ``c`` absorbs the
     remaining rotation about z.
     """
-    R = as_array(R)
-    check_rotation(R, "R")
+    R = as_array(R, "matrix_to_euler_xyz: R")
+    check_rotation(R, "matrix_to_euler_xyz: R")
     xp = backend(R)
     cb = xp.sqrt(R[..., 0, 0] ** 2 + R[..., 1, 0] ** 2)
     b = xp.atan2(-R[..., 2, 0], cb)
