@@ -47,5 +47,9 @@ def test_train_edf_cli_help_and_bad_arguments(tmp_path, capsys):
     help_text = capsys.readouterr().out
     assert "--num-scenes" in help_text and "--output-dir" in help_text and "--source" in help_text
 
-    with pytest.raises(SystemExit, match="must be >= 1"):
-        main(["train-edf", "--output-dir", str(tmp_path), "--steps", "0"])
+    with pytest.raises(SystemExit) as exc:  # refused while parsing: one line, exit 2, nothing written
+        main(["train-edf", "--output-dir", str(tmp_path / "edf"), "--steps", "0"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error:") and "--steps" in err[0] and "must be >= 1" in err[0]
+    assert not (tmp_path / "edf").exists()

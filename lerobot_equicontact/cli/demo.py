@@ -19,6 +19,7 @@ import shutil
 import time
 from pathlib import Path
 
+from ._args import nonnegative_float, positive_int
 from ._pipeline import _bin, _read_success, _run
 
 DEFAULT_SCENARIOS = ("flat_in_dist", "flat_ood", "tilted_30", "x90")
@@ -32,21 +33,21 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--output-dir", type=Path, default=Path("outputs/demo"), help="where data, checkpoints, videos go")
-    p.add_argument("--episodes", type=int, default=30, help="expert demonstrations to collect")
-    p.add_argument("--train-steps", type=int, default=1500, help="G-CompACT optimisation steps")
-    p.add_argument("--batch-size", type=int, default=8)
-    p.add_argument("--eval-episodes", type=int, default=4, help="evaluation episodes per scenario")
+    p.add_argument("--episodes", type=positive_int, default=30, help="expert demonstrations to collect")
+    p.add_argument("--train-steps", type=positive_int, default=1500, help="G-CompACT optimisation steps")
+    p.add_argument("--batch-size", type=positive_int, default=8)
+    p.add_argument("--eval-episodes", type=positive_int, default=4, help="evaluation episodes per scenario")
     p.add_argument("--scenarios", nargs="+", default=list(DEFAULT_SCENARIOS),
                    help="env presets to evaluate on (flat_in_dist is the training platform)")
     p.add_argument("--variant", choices=["floating", "arm"], default="floating",
                    help="floating gripper (fast, default) or the 7-DoF torque-controlled arm")
-    p.add_argument("--image-size", type=int, default=64, help="wrist-camera resolution (square)")
+    p.add_argument("--image-size", type=positive_int, default=64, help="wrist-camera resolution (square)")
     p.add_argument("--reference", choices=["ground_truth", "noisy"], default="ground_truth",
                    help="reference frame at evaluation: exact (default), or perturbed by the env's noisy "
                         "provider (uniform, --eval-reference-noise)")
-    p.add_argument("--eval-reference-noise", type=float, nargs=2, default=(0.005, 2.0), metavar=("M", "DEG"),
+    p.add_argument("--eval-reference-noise", type=nonnegative_float, nargs=2, default=(0.005, 2.0), metavar=("M", "DEG"),
                    help="with --reference=noisy: uniform per-axis noise of the reference frame (metres, degrees)")
-    p.add_argument("--train-reference-noise", type=float, nargs=2, default=(0.0, 0.0), metavar=("M", "DEG"),
+    p.add_argument("--train-reference-noise", type=nonnegative_float, nargs=2, default=(0.0, 0.0), metavar=("M", "DEG"),
                    help="reference-noise augmentation at training (the paper: 0.02 m, 8 deg; 0 0 = off, the "
                         "default here). The noise makes the policy rely on vision for the last millimetres, which "
                         "this CPU budget does not train: measured 0/20 with the paper's noise, see docs/results.md")

@@ -31,8 +31,15 @@ LeRobot's own commands also know our types once this package is installed:
 """
 
 
+class OneLineErrorParser(argparse.ArgumentParser):
+    """argparse with its errors (bad flags, bad values) as one ``error: ...`` line, exit 2."""
+
+    def error(self, message: str):
+        self.exit(USER_ERROR_EXIT, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineErrorParser(
         prog="lerobot-equicontact",
         description=DESCRIPTION,
         formatter_class=argparse.RawDescriptionHelpFormatter,

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import argparse
 
+from ._args import nonnegative_int, positive_float, positive_int
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -20,19 +22,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--output-dir", required=True, help="checkpoint folder (config.json, model.safetensors, training_log.json)")
-    p.add_argument("--num-scenes", type=int, default=100,
+    p.add_argument("--num-scenes", type=positive_int, default=100,
                    help="training scenes, half flat and half tilted (default 100; with 20 the estimator overfits them, "
                         "docs/results.md)")
-    p.add_argument("--num-any-scenes", type=int, default=0,
+    p.add_argument("--num-any-scenes", type=nonnegative_int, default=0,
                    help="extra scenes with uniformly random board rotations (held up, seen from any side); "
                         "not in the paper; in docs/benchmarks.md it fixed the x135 preset, not y45/x90 (default 0)")
-    p.add_argument("--steps", type=int, default=3000, help="optimisation steps (default 3000, about 5 min on 2 CPU threads)")
-    p.add_argument("--lr", type=float, default=3e-3, help="peak learning rate (one-cycle schedule)")
+    p.add_argument("--steps", type=positive_int, default=3000, help="optimisation steps (default 3000, about 5 min on 2 CPU threads)")
+    p.add_argument("--lr", type=positive_float, default=3e-3, help="peak learning rate (one-cycle schedule)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--source", choices=("sim", "synthetic"), default="sim",
                    help="'sim': MuJoCo env depth cameras (default); 'synthetic': analytic template clouds, no MuJoCo")
     p.add_argument("--init", default=None, help="start from this checkpoint folder or Hub repo id instead of a fresh model")
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
+    p.add_argument("--threads", type=positive_int, default=1, help="torch CPU threads (default 1)")
     p.add_argument("--no-eval", action="store_true", help="skip the RMSE evaluation on the training scenes")
     p.set_defaults(func=run)
 
@@ -50,8 +52,6 @@ def run(args: argparse.Namespace) -> int:
     from lerobot_equicontact.reference.evaluation import COLUMNS, evaluate_provider, format_rmse_row
     from lerobot_equicontact.reference.scenes import simulated_scenes, synthetic_scenes
 
-    if args.num_scenes < 1 or args.steps < 1 or args.num_any_scenes < 0:
-        raise SystemExit("train-edf: --num-scenes and --steps must be >= 1 (--num-any-scenes >= 0).")
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     out = Path(args.output_dir)
