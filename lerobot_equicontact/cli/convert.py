@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+#: --gains default: the paper's high-stiffness mode, linear N/m and N*m/rad
+DEFAULT_GAINS = "1000,1000,1000,1000,1000,1000"
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -46,32 +49,52 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     j.add_argument(
         "--gains",
-        default="1000,1000,1000,1000,1000,1000",
+        default=DEFAULT_GAINS,
         help="6 constant linear gains for joint-space sources without gains (default: the paper's high mode)",
     )
     p.set_defaults(func=run)
 
 
+def _check_flags(args: argparse.Namespace) -> None:
+    """Flag combinations that cannot work, as one-line ``UserError`` messages (before anything is read)."""
+    from ..errors import UserError
+
+    joint_flags = [f for f, given in (("--urdf", args.urdf), ("--ee-frame", args.ee_frame),
+                                      ("--reference-pose", args.reference_pose is not None),
+                                      ("--gains", args.gains != DEFAULT_GAINS),
+                                      ("--joint-key", args.joint_key != "observation.state"),
+                                      ("--action-joint-key", args.action_joint_key != "action")) if given]
+    if args.target != "ee" and joint_flags:
+        raise UserError(f"convert: --target {args.target} reads world-frame datasets only; drop {' '.join(joint_flags)} "
+                        "(joint-space sources convert with --target ee).")
+    if joint_flags and not (args.urdf and args.ee_frame):
+        missing = "--ee-frame" if args.urdf else "--urdf" if args.ee_frame else "--urdf and --ee-frame"
+        raise UserError(f"convert: {' '.join(joint_flags)} describe a joint-space source and need {missing} "
+                        "(the arm's URDF and the name of its end-effector frame).")
+    if args.private and not args.push_to_hub:
+        raise UserError("convert: --private applies to the upload only; add --push-to-hub or drop --private.")
+
+
 def run(args: argparse.Namespace) -> int:
     from ..datasets import schema
-    from ..datasets.convert import convert_dataset
 
+    _check_flags(args)
+    expected_fps = None if args.any_fps else schema.FPS
     if args.target != "ee":
-        if args.urdf or args.ee_frame:
-            raise SystemExit("convert: --target world_pose/world_pose_wrench reads world-frame datasets only (drop --urdf).")
         from ..datasets.baselines import make_baseline_view
 
-        out = make_baseline_view(args.target, args.repo_id, args.output_repo_id, root=args.root, output_root=args.output_root)
+        out = make_baseline_view(args.target, args.repo_id, args.output_repo_id, root=args.root,
+                                 output_root=args.output_root, expected_fps=expected_fps)
         if args.push_to_hub:
             from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
             LeRobotDataset(args.output_repo_id, root=out).push_to_hub(private=args.private)
         print(f"wrote the {args.target} view -> {out}")
         return 0
+    from ..datasets.convert import convert_dataset
+
     transform = None
-    if args.urdf or args.ee_frame:
-        if not (args.urdf and args.ee_frame):
-            raise SystemExit("convert: --urdf and --ee-frame go together (the arm model and its end-effector frame).")
+    if args.urdf:
         from ..datasets.joint_space import JointSpaceSource
 
         transform = JointSpaceSource.from_cli(
@@ -87,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
         root=args.root,
         output_repo_id=args.output_repo_id,
         output_root=args.output_root,
-        expected_fps=None if args.any_fps else schema.FPS,
+        expected_fps=expected_fps,
         push_to_hub=args.push_to_hub,
         private=args.private,
         source_transform=transform,

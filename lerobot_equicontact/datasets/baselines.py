@@ -21,14 +21,23 @@ These are the ``agent_pos`` (+ ``wrench``) contract of the env under ``lerobot-e
 from __future__ import annotations
 
 import json
-import shutil
-import uuid
 from pathlib import Path
 
 import numpy as np
 
+from ..errors import UserError
 from . import schema
-from .convert import WorldSource, _copy_static_files, world_source
+from .convert import (
+    DatasetConversionError,
+    WorldSource,
+    _copy_static_files,
+    load_source_metadata,
+    open_source_dataset,
+    removed_on_failure,
+    source_and_output_roots,
+    staged_output,
+    world_source,
+)
 
 TARGETS = ("world_pose", "world_pose_wrench")
 
@@ -44,14 +53,14 @@ def view_columns(target: str, parts: dict[str, np.ndarray]) -> dict[str, np.ndar
     if target == "world_pose_wrench":
         return {schema.STATE: np.concatenate([parts["pose"], parts["wrench"]], axis=1),
                 schema.ACTION: np.concatenate([parts["action"], extra], axis=1)}
-    raise ValueError(f"target: expected one of {TARGETS}, got {target!r}.")
+    raise UserError(f"--target: expected one of {TARGETS} for a baseline view, got {target!r}.")
 
 
 def view_features(target: str, features: dict[str, dict]) -> tuple[dict[str, dict], WorldSource]:
     """LeRobot feature dict of view ``target`` from the world dataset's ``features``, and where the
-    world parts are stored. Raises ``ValueError`` (a ``DatasetConversionError``) naming what is missing."""
+    world parts are stored. Raises a ``DatasetConversionError`` (a ``UserError``) naming what is missing."""
     if target not in TARGETS:
-        raise ValueError(f"target: expected one of {TARGETS}, got {target!r}.")
+        raise UserError(f"--target: expected one of {TARGETS} for a baseline view, got {target!r}.")
     source = world_source(features)
     extra = list(source.extra_action_names)
     if target == "world_pose":
@@ -75,76 +84,74 @@ def make_baseline_view(
     output_repo_id: str,
     root: str | Path | None = None,
     output_root: str | Path | None = None,
+    expected_fps: int | None = schema.FPS,
 ) -> Path:
     """Write view ``target`` of the world dataset ``repo_id`` (at ``root``) to ``output_root``; return it.
 
-    ``output_root`` defaults to ``$HF_LEROBOT_HOME/<output_repo_id>`` and must not exist. Written to a
-    temporary sibling first and renamed when it opens as a ``LeRobotDataset`` with the source's frames.
+    ``output_root`` defaults to ``$HF_LEROBOT_HOME/<output_repo_id>``; it must not exist and must lie
+    outside the source (the converter's checks, one-line ``UserError`` messages). Written to a temporary
+    sibling first and renamed when it opens as a ``LeRobotDataset`` with the source's frames.
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
     from lerobot.datasets.compute_stats import aggregate_stats, compute_episode_stats
     from lerobot.datasets.io_utils import write_stats
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    from lerobot.utils.constants import HF_LEROBOT_HOME
 
-    out_root = Path(output_root) if output_root is not None else HF_LEROBOT_HOME / output_repo_id
-    if out_root.exists():
-        raise FileExistsError(f"output root {out_root} already exists; choose another output root or remove it.")
-    src = LeRobotDataset(repo_id, root=root)
-    src_root = Path(src.root)
-    new_features, source = view_features(target, dict(src.meta.features))
-    changed = (schema.STATE, schema.ACTION)
-    stale = set(changed) | set(source.replaced)
+    if target not in TARGETS:
+        raise UserError(f"--target: expected one of {TARGETS} for a baseline view, got {target!r}.")
+    src_root, out_root = source_and_output_roots(repo_id, root, output_repo_id, output_root)
+    with removed_on_failure(None if root is not None else src_root):
+        meta = load_source_metadata(repo_id, root)
+        new_features, source = view_features(target, dict(meta.features))
+        if expected_fps is not None and meta.fps != expected_fps:
+            raise DatasetConversionError(f"fps: the source dataset runs at {meta.fps} Hz, expected {expected_fps} Hz "
+                                         "(pass --any-fps, in Python expected_fps=None, to accept it).")
+        src = open_source_dataset(repo_id, root, meta)
+        changed = (schema.STATE, schema.ACTION)
+        stale = set(changed) | set(source.replaced)
 
-    out_root.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out_root.parent / f".{out_root.name}.partial-{uuid.uuid4().hex[:8]}"
-
-    try:
-        _copy_static_files(src_root, tmp)  # videos byte for byte, tasks, episodes (the converter's copy)
-        episode_stats: dict[int, dict] = {}
-        data_files = sorted((src_root / "data").glob("*/*.parquet"))
-        if not data_files:
-            raise ValueError(f"no data parquet files under {src_root / 'data'}.")
-        for path in data_files:
-            table = pq.read_table(path)
-            new_cols = view_columns(target, source.columns(table))
-            for key, col in new_cols.items():
-                arr = pa.FixedSizeListArray.from_arrays(pa.array(col.astype(np.float32).reshape(-1), type=pa.float32()), col.shape[1])
-                table = table.set_column(table.column_names.index(key), key, arr)
-            dropped = [k for k in stale if k not in new_features and k in table.column_names]
-            table = table.drop_columns(dropped)
-            table = table.replace_schema_metadata(_hf_metadata(table, new_cols, dropped))
-            dst = tmp / path.relative_to(src_root)
-            dst.parent.mkdir(parents=True, exist_ok=True)
-            pq.write_table(table, dst, compression="snappy")
-            ep = table.column("episode_index").to_numpy()
-            for e in np.unique(ep):
-                m = ep == e
-                episode_stats[int(e)] = compute_episode_stats({k: v[m] for k, v in new_cols.items()}, {k: new_features[k] for k in changed})
-        for path in sorted((src_root / "meta" / "episodes").glob("*/*.parquet")):
-            table = pq.read_table(path)
-            table = table.select([n for n in table.column_names if not (n.startswith("stats/") and n.split("/")[1] in stale)])
-            eps = table.column("episode_index").to_pylist()
-            for key in changed:
-                for stat in episode_stats[int(eps[0])][key]:
-                    values = [np.asarray(episode_stats[int(e)][key][stat]).reshape(-1).tolist() for e in eps]
-                    typ = pa.list_(pa.int64()) if stat == "count" else pa.list_(pa.float64())
-                    table = table.append_column(f"stats/{key}/{stat}", pa.array(values, type=typ))
-            pq.write_table(table, tmp / path.relative_to(src_root))
-        stats = {k: v for k, v in (src.meta.stats or {}).items() if k in new_features and k not in changed}
-        stats.update(aggregate_stats([episode_stats[e] for e in sorted(episode_stats)]))
-        write_stats(stats, tmp)
-        info = json.loads((src_root / "meta" / "info.json").read_text())
-        info["features"] = new_features
-        (tmp / "meta" / "info.json").write_text(json.dumps(info, indent=4))
-        check = LeRobotDataset(output_repo_id, root=tmp)
-        if check.meta.total_frames != src.meta.total_frames:
-            raise ValueError("baseline view does not have the source's number of frames.")
-        tmp.rename(out_root)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        with staged_output(out_root) as tmp:
+            _copy_static_files(src_root, tmp)  # videos byte for byte, tasks, episodes (the converter's copy)
+            episode_stats: dict[int, dict] = {}
+            data_files = sorted((src_root / "data").glob("*/*.parquet"))
+            if not data_files:
+                raise DatasetConversionError(f"no data parquet files under {src_root / 'data'}.")
+            for path in data_files:
+                table = pq.read_table(path)
+                new_cols = view_columns(target, source.columns(table))
+                for key, col in new_cols.items():
+                    arr = pa.FixedSizeListArray.from_arrays(pa.array(col.astype(np.float32).reshape(-1), type=pa.float32()), col.shape[1])
+                    table = table.set_column(table.column_names.index(key), key, arr)
+                dropped = [k for k in stale if k not in new_features and k in table.column_names]
+                table = table.drop_columns(dropped)
+                table = table.replace_schema_metadata(_hf_metadata(table, new_cols, dropped))
+                dst = tmp / path.relative_to(src_root)
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                pq.write_table(table, dst, compression="snappy")
+                ep = table.column("episode_index").to_numpy()
+                for e in np.unique(ep):
+                    m = ep == e
+                    episode_stats[int(e)] = compute_episode_stats({k: v[m] for k, v in new_cols.items()}, {k: new_features[k] for k in changed})
+            for path in sorted((src_root / "meta" / "episodes").glob("*/*.parquet")):
+                table = pq.read_table(path)
+                table = table.select([n for n in table.column_names if not (n.startswith("stats/") and n.split("/")[1] in stale)])
+                eps = table.column("episode_index").to_pylist()
+                for key in changed:
+                    for stat in episode_stats[int(eps[0])][key]:
+                        values = [np.asarray(episode_stats[int(e)][key][stat]).reshape(-1).tolist() for e in eps]
+                        typ = pa.list_(pa.int64()) if stat == "count" else pa.list_(pa.float64())
+                        table = table.append_column(f"stats/{key}/{stat}", pa.array(values, type=typ))
+                pq.write_table(table, tmp / path.relative_to(src_root))
+            stats = {k: v for k, v in (src.meta.stats or {}).items() if k in new_features and k not in changed}
+            stats.update(aggregate_stats([episode_stats[e] for e in sorted(episode_stats)]))
+            write_stats(stats, tmp)
+            info = json.loads((src_root / "meta" / "info.json").read_text())
+            info["features"] = new_features
+            (tmp / "meta" / "info.json").write_text(json.dumps(info, indent=4))
+            check = LeRobotDataset(output_repo_id, root=tmp)
+            if check.meta.total_frames != src.meta.total_frames:
+                raise DatasetConversionError("baseline view does not have the source's number of frames.")
     return out_root
 
 

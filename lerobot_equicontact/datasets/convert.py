@@ -27,11 +27,12 @@ which frame starts a chunk, which is a training-time choice.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import shutil
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from .. import geometry as geo
+from ..errors import UserError
 from ..processors import frames
 from ..processors.frames import ActionConvention
 from . import schema
@@ -66,8 +68,16 @@ class ConversionResult:
     num_frames: int
 
 
-class DatasetConversionError(schema.SchemaError):
-    """The source dataset cannot be converted; the message names the feature and the fix."""
+class DatasetConversionError(schema.SchemaError, UserError):
+    """The source dataset cannot be converted; the message names the feature and the fix.
+
+    A :class:`~lerobot_equicontact.errors.UserError`: ``lerobot-equicontact convert`` prints it as
+    one ``error:`` line and exits 2.
+    """
+
+
+class OutputExistsError(DatasetConversionError, FileExistsError):
+    """The output root already exists (also a ``FileExistsError``)."""
 
 
 @dataclass
@@ -210,7 +220,8 @@ def validate_world_features(features: dict[str, dict], fps: int, expected_fps: i
     """:func:`world_source` plus the fps checks; returns the :class:`WorldSource`."""
     source = world_source(features, require_wrench)
     if expected_fps is not None and fps != expected_fps:
-        raise DatasetConversionError(f"fps: the source dataset runs at {fps} Hz, expected {expected_fps} Hz (pass expected_fps=None to accept it).")
+        raise DatasetConversionError(f"fps: the source dataset runs at {fps} Hz, expected {expected_fps} Hz "
+                                     "(pass --any-fps, in Python expected_fps=None, to accept it).")
     for key, ft in features.items():
         vfps = (ft.get("info") or {}).get("video.fps")
         if ft.get("dtype") == "video" and vfps is not None and int(round(vfps)) != int(fps):
@@ -258,9 +269,21 @@ def convert_arrays(parts: dict[str, np.ndarray], where: Callable[[int], str] = s
 
 
 def _check_rot6d_rows(x: np.ndarray, key: str, where: Callable[[int], str]) -> None:
+    r6 = np.asarray(x[:, 3:9], dtype=np.float64)
+    # Gram-Schmidt needs a non-zero first column and a second column not parallel to it.
+    n1 = np.linalg.norm(r6[:, :3], axis=-1)
+    b1 = r6[:, :3] / np.maximum(n1, 1e-12)[:, None]
+    n2 = np.linalg.norm(r6[:, 3:] - np.sum(b1 * r6[:, 3:], -1, keepdims=True) * b1, axis=-1)
+    degenerate = (n1 < 1e-6) | (n2 < 1e-6)
+    if degenerate.any():
+        i = int(np.argmax(degenerate))
+        raise DatasetConversionError(
+            f"{key}: degenerate rotation at {where(i)} (rot6d {np.round(r6[i], 6).tolist()} has a zero column or two "
+            "parallel columns, so no rotation is defined); expected [p, R[:,0], R[:,1]] with orthonormal columns."
+        )
     with geo.checks_disabled():
-        R = geo.rot6d_to_matrix(x[:, 3:9])
-    dev = np.abs(geo.matrix_to_rot6d(R) - x[:, 3:9]).max(-1) if len(x) else np.zeros(0)
+        R = geo.rot6d_to_matrix(r6)
+        dev = np.abs(geo.matrix_to_rot6d(R) - r6).max(-1) if len(r6) else np.zeros(0)
     bad = dev > frames.ROT6D_ATOL
     if bad.any():
         i = int(np.argmax(bad))
@@ -284,68 +307,54 @@ def convert_dataset(
 ) -> ConversionResult:
     """Convert the world-frame dataset ``repo_id`` (at ``root``, or from the Hub) into a new EE-frame one.
 
-    ``output_root`` defaults to ``$HF_LEROBOT_HOME/<output_repo_id>`` and must not exist.
-    ``source_transform`` (used for joint-space sources) maps ``(src_meta, src_root)`` to
-    ``(world_features, column_fn)`` where ``column_fn(table)`` returns the world columns of a data
-    file; by default the world columns are read as stored.
+    ``output_root`` defaults to ``$HF_LEROBOT_HOME/<output_repo_id>``; it must not exist and must lie
+    outside the source. ``source_transform`` (used for joint-space sources) maps ``(src_meta, src_root)``
+    to ``(world_features, column_fn)`` where ``column_fn(table)`` returns the world columns of a data
+    file; by default the world columns are read as stored. Every bad input raises
+    :class:`DatasetConversionError` (a ``UserError``) before or instead of writing anything.
     """
     import pyarrow.parquet as pq
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    from lerobot.utils.constants import HF_LEROBOT_HOME
     from tqdm import tqdm
 
     frames.require_per_step(convention, "Offline dataset conversion")
-    out_root = Path(output_root) if output_root is not None else HF_LEROBOT_HOME / output_repo_id
-    if out_root.exists():
-        raise FileExistsError(f"output root {out_root} already exists; choose another --output-root or remove it.")
+    src_root, out_root = source_and_output_roots(repo_id, root, output_repo_id, output_root)
+    with removed_on_failure(None if root is not None else src_root):
+        meta = load_source_metadata(repo_id, root)
+        if source_transform is not None:
+            world_feats, split_column_fn = source_transform(meta, src_root)
+            source = validate_world_features(world_feats, meta.fps, expected_fps, require_wrench=False)
 
-    src = LeRobotDataset(repo_id, root=root)
-    src_root = Path(src.root)
-    if src_root.resolve() == out_root.resolve():
-        raise DatasetConversionError("output root is the source root; the original must stay untouched.")
-    src_features = dict(src.meta.features)
-    if source_transform is not None:
-        world_feats, split_column_fn = source_transform(src.meta, src_root)
-        source = validate_world_features(world_feats, src.meta.fps, expected_fps, require_wrench=False)
+            def column_fn(table):
+                return source.from_split_columns(split_column_fn(table))
+        else:
+            world_feats = dict(meta.features)
+            source = validate_world_features(world_feats, meta.fps, expected_fps)
+            column_fn = source.columns
+        new_features = ee_features(world_feats, source)
+        src = open_source_dataset(repo_id, root, meta)
 
-        def column_fn(table):
-            return source.from_split_columns(split_column_fn(table))
-    else:
-        world_feats = src_features
-        source = validate_world_features(world_feats, src.meta.fps, expected_fps)
-        column_fn = source.columns
-    new_features = ee_features(world_feats, source)
-
-    out_root.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out_root.parent / f".{out_root.name}.partial-{uuid.uuid4().hex[:8]}"
-    try:
-        _copy_static_files(src_root, tmp)
-        data_files = sorted((src_root / "data").glob("*/*.parquet"))
-        if not data_files:
-            raise DatasetConversionError(f"no data parquet files under {src_root / 'data'}.")
-        episode_stats: dict[int, dict] = {}
-        bar = tqdm(total=src.meta.total_frames, desc="Converting to end-effector frame", unit="frame", disable=not progress)
-        for path in data_files:
-            table = pq.read_table(path)
-            ep = table.column("episode_index").to_numpy()
-            fi = table.column("frame_index").to_numpy()
-            world = column_fn(table)
-            new_cols = convert_arrays(world, where=lambda i: f"episode {int(ep[i])}, frame {int(fi[i])}", labels=source.labels)
-            dst = tmp / path.relative_to(src_root)
-            dst.parent.mkdir(parents=True, exist_ok=True)
-            _write_data_file(table, new_cols, new_features, dst, source.replaced)
-            episode_stats.update(_per_episode_stats(new_cols, ep, new_features))
-            bar.update(len(ep))
-        bar.close()
-        _rewrite_episodes_metadata(src_root, tmp, episode_stats, source.replaced)
-        _write_stats_and_info(src, tmp, episode_stats, new_features)
-        check = LeRobotDataset(output_repo_id, root=tmp)
-        if check.meta.total_frames != src.meta.total_frames or len(check) != len(src):
-            raise DatasetConversionError("converted dataset does not have the source's number of frames.")
-        tmp.rename(out_root)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        with staged_output(out_root) as tmp:
+            _copy_static_files(src_root, tmp)
+            data_files = sorted((src_root / "data").glob("*/*.parquet"))
+            if not data_files:
+                raise DatasetConversionError(f"no data parquet files under {src_root / 'data'}.")
+            episode_stats: dict[int, dict] = {}
+            # closed (its line ended) also when a frame is refused, so the error prints on a line of its own
+            with tqdm(total=src.meta.total_frames, desc="Converting to end-effector frame", unit="frame", disable=not progress) as bar:
+                for path in data_files:
+                    table = pq.read_table(path)
+                    ep = table.column("episode_index").to_numpy()
+                    fi = table.column("frame_index").to_numpy()
+                    world = column_fn(table)
+                    new_cols = convert_arrays(world, where=lambda i: f"episode {int(ep[i])}, frame {int(fi[i])}", labels=source.labels)
+                    dst = tmp / path.relative_to(src_root)
+                    dst.parent.mkdir(parents=True, exist_ok=True)
+                    _write_data_file(table, new_cols, new_features, dst, source.replaced)
+                    episode_stats.update(_per_episode_stats(new_cols, ep, new_features))
+                    bar.update(len(ep))
+            _rewrite_episodes_metadata(src_root, tmp, episode_stats, source.replaced)
+            _write_stats_and_info(src, tmp, episode_stats, new_features)
+            check_written(output_repo_id, tmp, src)
 
     if push_to_hub:  # LeRobot's push_to_hub with the project's card (frame conventions, units)
         from .hub import push_dataset
@@ -353,6 +362,157 @@ def convert_dataset(
         push_dataset(out_root, output_repo_id, private=private)
     logger.info("Wrote %s (%d episodes, %d frames) to %s", output_repo_id, src.meta.total_episodes, src.meta.total_frames, out_root)
     return ConversionResult(out_root, output_repo_id, src.meta.total_episodes, src.meta.total_frames)
+
+
+# ------------------------------------------------------------ source and output checks (shared with baselines.py)
+
+def source_and_output_roots(repo_id: str, root: str | Path | None, output_repo_id: str,
+                            output_root: str | Path | None) -> tuple[Path, Path]:
+    """``(source root, output root)``, checked before anything is read or written: a given ``root``
+    must hold ``meta/info.json``; the output must not exist and must lie outside the source."""
+    from lerobot.utils.constants import HF_LEROBOT_HOME
+
+    if root is not None:
+        p = Path(root)
+        if not p.exists():
+            raise DatasetConversionError(
+                f"--root {root}: does not exist; pass the directory of the source LeRobot dataset (the one holding "
+                "meta/info.json), or omit --root to read --repo-id from the Hub cache."
+            )
+        if not (p / "meta" / "info.json").is_file():
+            raise DatasetConversionError(
+                f"--root {root}: does not hold meta/info.json, so it is not a LeRobot dataset root; pass the directory "
+                "that holds meta/info.json."
+            )
+    src_root = Path(root) if root is not None else HF_LEROBOT_HOME / repo_id
+    out_root = Path(output_root) if output_root is not None else HF_LEROBOT_HOME / output_repo_id
+    flag = "--output-root" if output_root is not None else f"--output-repo-id {output_repo_id} (output root {out_root})"
+    src, out = src_root.resolve(), out_root.resolve()
+    if out == src:
+        raise DatasetConversionError(f"{flag}: is the source dataset's root; the source is never written to: choose a new directory.")
+    if out.is_relative_to(src):
+        raise DatasetConversionError(
+            f"{flag}: {out_root} lies inside the source dataset {src_root}; the converted dataset would be nested in "
+            "(and change) the source: choose a new directory outside it."
+        )
+    if out_root.exists() or out_root.is_symlink():
+        raise OutputExistsError(f"{flag}: output root {out_root} already exists; choose a new directory or remove it.")
+    return src_root, out_root
+
+
+def _cause(e: BaseException) -> str:
+    text = str(e).strip().splitlines()
+    return f"{type(e).__name__}: {text[0]}" if text else type(e).__name__
+
+
+def load_source_metadata(repo_id: str, root: str | Path | None) -> Any:
+    """The source's ``LeRobotDatasetMetadata``, from ``root`` or the Hub; failures as one-line errors."""
+    from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
+
+    try:
+        return LeRobotDatasetMetadata(repo_id, root=root)
+    except Exception as e:
+        if root is not None:
+            raise DatasetConversionError(f"--root {root}: LeRobot cannot read the dataset's meta/ ({_cause(e)}); "
+                                         "copy the dataset again or re-record it.") from e
+        raise DatasetConversionError(
+            f"--repo-id {repo_id}: not in the local cache and not downloadable from the Hub ({_cause(e)}); pass "
+            "--root <dataset directory> for a local dataset, or check the repo id and the connection (HF_HUB_OFFLINE)."
+        ) from e
+
+
+def check_source_files(meta: Any, root: Path) -> None:
+    """Every data and video file that ``meta`` lists exists under ``root``, and every data file has a
+    column for each non-video feature of ``meta/info.json``; else one line naming the file and feature."""
+    import pyarrow.parquet as pq
+
+    columns = [k for k, ft in meta.features.items() if ft.get("dtype") != "video"]
+    data_files: dict[Path, int] = {}
+    for ep in range(meta.total_episodes):
+        data_files.setdefault(Path(meta.get_data_file_path(ep)), ep)
+        for key in meta.video_keys:
+            rel = meta.get_video_file_path(ep, key)
+            if not (root / rel).is_file():
+                raise DatasetConversionError(
+                    f"{key}: video file {rel} of episode {ep} is missing under {root}; the dataset is incomplete: "
+                    "copy it again (videos/ included) or re-record it."
+                )
+    for rel, ep in data_files.items():
+        if not (root / rel).is_file():
+            raise DatasetConversionError(f"data file {rel} (episode {ep}) is missing under {root}; the dataset is incomplete: "
+                                         "copy it again or re-record it.")
+        have = set(pq.read_schema(root / rel).names)
+        for key in columns:
+            if key not in have:
+                writer = (f"the world-frame {key} is written by the recorder: {schema.HOW_TO_RECORD}"
+                          if key in (schema.STATE, schema.ACTION, schema.WRENCH, schema.REFERENCE_POSE)
+                          else "LeRobot's recorder writes one column per non-video feature: re-record or re-export it")
+                raise DatasetConversionError(
+                    f"{key}: data file {rel} has no '{key}' column although meta/info.json declares the feature; {writer}."
+                )
+
+
+def open_source_dataset(repo_id: str, root: str | Path | None, meta: Any) -> Any:
+    """The source ``LeRobotDataset`` after :func:`check_source_files` (a local ``root`` is never
+    completed from the Hub behind the user's back: a missing file is an error)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    if root is not None:
+        check_source_files(meta, Path(root))
+    try:
+        src = LeRobotDataset(repo_id, root=root)
+    except Exception as e:
+        where = f"--root {root}" if root is not None else f"--repo-id {repo_id}"
+        raise DatasetConversionError(f"{where}: LeRobot cannot open the dataset ({_cause(e)}); copy it again or re-record it.") from e
+    if root is None:
+        check_source_files(src.meta, Path(src.root))
+    return src
+
+
+def check_written(output_repo_id: str, tmp: Path, src: Any) -> None:
+    """The written dataset opens with ``LeRobotDataset`` and has the source's frames."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    check = LeRobotDataset(output_repo_id, root=tmp)
+    if check.meta.total_frames != src.meta.total_frames or len(check) != len(src):
+        raise DatasetConversionError("converted dataset does not have the source's number of frames.")
+
+
+def _first_missing(path: Path) -> Path | None:
+    """The topmost ancestor of ``path`` (or ``path`` itself) that does not exist; None if it exists."""
+    top = None
+    for p in (path, *path.parents):
+        if p.exists():
+            break
+        top = p
+    return top
+
+
+@contextlib.contextmanager
+def removed_on_failure(path: Path | None) -> Iterator[None]:
+    """If the block raises, remove what it created at ``path`` (and at its missing parents)."""
+    top = _first_missing(Path(path)) if path is not None else None
+    try:
+        yield
+    except BaseException:
+        if top is not None:
+            shutil.rmtree(top, ignore_errors=True)
+        raise
+
+
+@contextlib.contextmanager
+def staged_output(out_root: Path) -> Iterator[Path]:
+    """A hidden temporary directory next to ``out_root``, renamed to it when the block succeeds;
+    on failure it is removed, with the parent directories it needed."""
+    with removed_on_failure(out_root.parent):
+        out_root.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out_root.parent / f".{out_root.name}.partial-{uuid.uuid4().hex[:8]}"
+        try:
+            yield tmp
+            tmp.rename(out_root)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
 
 
 def _fixed_list_to_numpy(column: Any, dim: int, key: str = "column") -> np.ndarray:

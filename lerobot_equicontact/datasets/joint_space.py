@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from .. import geometry as geo
+from ..errors import UserError
 from . import schema
 from .convert import DatasetConversionError, _fixed_list_to_numpy
 
@@ -32,9 +33,9 @@ def _floats(text: str, n: int, name: str) -> np.ndarray:
     try:
         values = np.array([float(v) for v in str(text).split(",")], dtype=np.float64)
     except ValueError:
-        raise ValueError(f"{name}: expected {n} comma-separated numbers, got {text!r}.") from None
+        raise UserError(f"{name}: expected {n} comma-separated numbers, got {text!r}.") from None
     if values.shape != (n,) or not np.all(np.isfinite(values)):
-        raise ValueError(f"{name}: expected {n} finite comma-separated numbers, got {text!r}.")
+        raise UserError(f"{name}: expected {n} finite comma-separated numbers, got {text!r}.")
     return values
 
 
@@ -53,20 +54,27 @@ class JointSpaceSource:
         import pinocchio as pin
 
         self._pin = pin
+        self.gains = np.full(6, 1000.0) if self.gains is None else np.asarray(self.gains, dtype=np.float64)
+        if self.gains.shape != (6,) or not np.all(self.gains > 0):
+            raise UserError(f"--gains: expected 6 positive linear gains (N/m, N*m/rad), got {self.gains.tolist()}.")
+        if self.reference_pose is not None:
+            try:
+                geo.check_pose(self.reference_pose, "--reference-pose")
+            except ValueError as e:
+                raise UserError(str(e)) from None
         path = Path(self.urdf)
         if not path.is_file():
-            raise FileNotFoundError(f"--urdf: no such file {path}.")
-        self.model = pin.buildModelFromUrdf(str(path))
+            raise UserError(f"--urdf: no such file {path}; pass the URDF of the arm whose joint positions the dataset stores.")
+        try:
+            self.model = pin.buildModelFromUrdf(str(path))
+        except Exception as e:  # pinocchio's parser errors are plain ValueError/RuntimeError
+            first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+            raise UserError(f"--urdf: {path} is not a URDF pinocchio can load ({first}).") from e
         self.data = self.model.createData()
         if not self.model.existFrame(self.ee_frame):
             names = [f.name for f in self.model.frames]
-            raise ValueError(f"--ee-frame: {self.ee_frame!r} is not a frame of {path.name} (frames: {names}).")
+            raise UserError(f"--ee-frame: {self.ee_frame!r} is not a frame of {path.name} (frames: {names}).")
         self.frame_id = self.model.getFrameId(self.ee_frame)
-        self.gains = np.full(6, 1000.0) if self.gains is None else np.asarray(self.gains, dtype=np.float64)
-        if self.gains.shape != (6,) or np.any(self.gains <= 0):
-            raise ValueError(f"--gains: expected 6 positive linear gains, got {self.gains}.")
-        if self.reference_pose is not None:
-            geo.check_pose(self.reference_pose, "--reference-pose")
 
     @classmethod
     def from_cli(cls, urdf: str, ee_frame: str, joint_key: str, action_joint_key: str, reference_pose: str | None, gains: str) -> "JointSpaceSource":
