@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import os
 import platform
+import re
+import shlex
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -37,6 +39,26 @@ def write_csv(results: list[EvalResult], path: Path) -> None:
         for r in results:
             for e in r.episodes:
                 w.writerow([r.row.name, r.row.key, r.row.scenario, e["episode"], r.first_seed + int(e["episode"]), int(bool(e["success"]))])
+
+
+def portable_command(cmd: list[str] | str, base: Path) -> str:
+    """``cmd`` as the report prints it, free of this machine's paths: the executable by its name
+    (``lerobot-train``, not ``/path/to/.venv/bin/lerobot-train``) and every path under ``base`` (the
+    benchmark's ``--output-dir``) relative to it, also inside ``--flag=PATH`` and ``prefix:PATH``."""
+    args = shlex.split(cmd) if isinstance(cmd, str) else [str(c) for c in cmd]
+    if args and os.path.isabs(args[0]):
+        args[0] = Path(args[0]).name
+    prefix = re.compile(re.escape(str(base).rstrip("/")) + r"(/|(?=[\s:=,]|$))")
+    args = [prefix.sub(lambda m: "" if m.group(1) == "/" else ".", a) for a in args]
+    return " ".join(shlex.quote(a) for a in args)
+
+
+def commands_section(commands: list, base: Path) -> list[str]:
+    """The report's "Commands" section (markdown lines) for the commands a run executed."""
+    return ["## Commands", "",
+            "Every stage, in order; run them from the benchmark's output directory (`--output-dir`, "
+            "the paths are relative to it).", "",
+            "```bash", *(portable_command(c, base) for c in commands), "```", ""]
 
 
 def _machine() -> str:
@@ -124,7 +146,7 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_name: str |
         tc += t.get("cpu_s", 0.0)
     lines += [f"| **total (all stages, including resumed ones)** | {tw:.0f} | {tc:.0f} |", "",
               f"This invocation: {total_wall_s / 60:.1f} min wall.", ""]
-    lines += ["## Commands", "", "```bash"] + plan.commands + ["```", ""]
+    lines += commands_section(plan.commands, plan.out)
     return "\n".join(lines)
 
 

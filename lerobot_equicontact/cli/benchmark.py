@@ -32,6 +32,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..errors import UserError
+from ._args import positive_int
 from ._pipeline import _bin, _format, _read_episodes, _run_timed
 
 #: Per-axis uniform reference noise whose RMS (a / sqrt(3)) is the middle of the paper's Diff-EDF
@@ -175,11 +177,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--output-dir", type=Path, default=Path("outputs/benchmark"), help="data, checkpoints, eval outputs")
     p.add_argument("--budget", choices=sorted(BUDGETS), default="small",
                    help="small (default, ~1 h on a 2-core CPU), full (GPU machine), tiny (smoke test)")
-    p.add_argument("--episodes", type=int, default=None, help="override: expert demonstrations")
-    p.add_argument("--train-steps", type=int, default=None, help="override: optimisation steps (every method)")
-    p.add_argument("--batch-size", type=int, default=None, help="override: training batch size")
-    p.add_argument("--eval-episodes", type=int, default=None, help="override: evaluation episodes per row")
-    p.add_argument("--force-episodes", type=int, default=None, help="override: force-profile rollouts per method")
+    p.add_argument("--episodes", type=positive_int, default=None, help="override: expert demonstrations")
+    p.add_argument("--train-steps", type=positive_int, default=None, help="override: optimisation steps (every method)")
+    p.add_argument("--batch-size", type=positive_int, default=None, help="override: training batch size")
+    p.add_argument("--eval-episodes", type=positive_int, default=None, help="override: evaluation episodes per row")
+    p.add_argument("--force-episodes", type=positive_int, default=None, help="override: force-profile rollouts per method")
     p.add_argument("--rows", nargs="+", default=None, metavar="ROW:SCENARIO",
                    help="evaluate only these rows (e.g. compact:flat_ood); default all: " + " ".join(r.id for r in ROWS))
     p.add_argument("--results-dir", type=Path, default=None,
@@ -188,7 +190,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--device", default="cpu", help="torch device for training and evaluation")
     p.add_argument("--seed", type=int, default=0, help="collection and training seed")
     p.add_argument("--eval-seed", type=int, default=1000, help="first evaluation seed, shared by every row")
-    p.add_argument("--jobs", type=int, default=2,
+    p.add_argument("--jobs", type=positive_int, default=2,
                    help="trainings/evaluations run in parallel, one torch thread each (default 2: one per core)")
     p.add_argument("--no-force-profile", action="store_true", help="skip the force-profile rollouts")
     p.add_argument("--force", action="store_true", help="redo stages whose outputs exist")
@@ -212,7 +214,7 @@ class _Plan:
     log: Path
     jobs: int = 1
     timings: dict = field(default_factory=dict)
-    commands: list[str] = field(default_factory=list)
+    commands: list[list[str]] = field(default_factory=list)  # argv of every stage; the report prints them portably
 
 
 def select_rows(ids: list[str] | None) -> list[Row]:
@@ -222,7 +224,7 @@ def select_rows(ids: list[str] | None) -> list[Row]:
     known = {r.id: r for r in ROWS}
     unknown = [i for i in ids if i not in known]
     if unknown:
-        raise SystemExit(f"benchmark: --rows: unknown row(s) {unknown}; choose from {sorted(known)}.")
+        raise UserError(f"benchmark: --rows: unknown row(s) {unknown}; choose from {sorted(known)}.")
     return [known[i] for i in ids]
 
 
@@ -257,14 +259,14 @@ def run(args: argparse.Namespace) -> int:
     views = {m: _view(plan, world, METHODS[m].view) for m in methods}
     save_timings()
     ckpts, eval_dirs = _train_and_evaluate(plan, methods, views)
-    plan.commands += [_format(_train_cmd(plan, METHODS[m], views[m], plan.out / "train" / m)) for m in methods]
+    plan.commands += [_train_cmd(plan, METHODS[m], views[m], plan.out / "train" / m) for m in methods]
     if any(r.key == DIFFEDF_ROW for r in plan.rows):
-        plan.commands.append(_format(_train_edf_cmd(plan)))
+        plan.commands.append(_train_edf_cmd(plan))
     save_timings()
 
     from ..benchmark.report import EvalResult, write_outputs
 
-    plan.commands += [_format(_eval_cmd(plan, r, ckpts[r.method], plan.out / "eval" / f"{r.key}__{r.scenario}")) for r in plan.rows]
+    plan.commands += [_eval_cmd(plan, r, ckpts[r.method], plan.out / "eval" / f"{r.key}__{r.scenario}") for r in plan.rows]
     results = [EvalResult(row=r, episodes=_read_episodes(d), first_seed=plan.eval_seed) for r, d in zip(plan.rows, eval_dirs)]
 
     profiles = {}
@@ -346,7 +348,7 @@ def _collect(plan: _Plan) -> Path:
     cmd = [_bin("lerobot-equicontact"), "collect", "--output-repo-id", "local/pih_world", "--root", str(world),
            "--episodes", str(plan.episodes), "--preset", "flat_in_dist", "--variant", plan.budget.variant,
            "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed)]
-    plan.commands.append(_format(cmd))
+    plan.commands.append(cmd)
     if not (world / "meta" / "info.json").exists():
         shutil.rmtree(world, ignore_errors=True)
         _stage(plan, "collect", cmd)
@@ -358,7 +360,7 @@ def _view(plan: _Plan, world: Path, target: str) -> Path:
     cmd = [_bin("lerobot-equicontact"), "convert", "--repo-id", "local/pih_world", "--root", str(world),
            "--output-repo-id", f"local/pih_{target}", "--output-root", str(dst), "--target", target]
     if (dst / "meta" / "info.json").exists():
-        plan.commands.append(_format(cmd))
+        plan.commands.append(cmd)
         return dst
     shutil.rmtree(dst, ignore_errors=True)
     print("\n$ " + _format(cmd) + "   (run in-process)", flush=True)
@@ -373,7 +375,7 @@ def _view(plan: _Plan, world: Path, target: str) -> Path:
 
             make_baseline_view(target, "local/pih_world", f"local/pih_{target}", root=world, output_root=dst)
 
-    plan.commands.append(_format(cmd))
+    plan.commands.append(cmd)
     _stage(plan, f"convert {target}", None, convert)
     return dst
 
