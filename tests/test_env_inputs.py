@@ -61,6 +61,8 @@ def env():
         ({"wrench_noise_std": -1.0}, r"--env\.wrench_noise_std: expected a finite number >= 0"),
         ({"wrench_noise_std": float("nan")}, r"--env\.wrench_noise_std"),
         ({"render_mode": "human"}, r"--env\.render_mode: unknown 'human'; choose one of 'rgb_array'"),
+        ({"distractors": "no"}, r"--env\.distractors: expected true or false, got 'no'"),
+        ({"clip_actions": 1}, r"--env\.clip_actions: expected true or false"),
     ],
 )
 def test_envconfig_bad_field_raises_naming_the_flag(kwargs, match):

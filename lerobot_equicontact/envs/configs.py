@@ -134,6 +134,9 @@ class EquiContactPegInHoleEnvConfig(EnvConfig):
                        unit="m (total: hole width - peg width)")
         v.check_choice(self.render_mode, "--env.render_mode", v.RENDER_MODES)
         v.check_number(self.wrench_noise_std, "--env.wrench_noise_std", unit="N, N m")
+        for name in ("distractors", "clip_actions", "disable_env_checker"):
+            if not isinstance(getattr(self, name), bool):
+                raise UserError(f"--env.{name}: expected true or false, got {getattr(self, name)!r}.")
 
     @property
     def package_name(self) -> str:
