@@ -143,8 +143,8 @@ def test_benchmark_command_end_to_end(tmp_path):
     assert main(["benchmark", "--budget", "tiny", "--output-dir", str(out), "--results-dir", str(results),
                  "--rows", "compact:flat_ood", "--eval-episodes", "2", "--force-episodes", "1"]) == 0
     assert (out / "train" / "compact" / "checkpoints" / "last" / "pretrained_model" / "model.safetensors").stat().st_mtime == mtime
-    with pytest.raises(SystemExit, match="unknown row"):
-        main(["benchmark", "--budget", "tiny", "--output-dir", str(out), "--rows", "nope:flat_ood"])
+    with pytest.raises(ValueError, match="unknown row"):  # a UserError: `lerobot-equicontact` prints one line, exit 2
+        main(["--debug", "benchmark", "--budget", "tiny", "--output-dir", str(out), "--rows", "nope:flat_ood"])
 
 
 def test_benchmark_perception_rows_run_the_full_pipeline(tmp_path):

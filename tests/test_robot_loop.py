@@ -456,8 +456,9 @@ def test_rollout_cli_runs_a_pick_policy_on_the_sim_pick_robot_and_refuses_the_in
     root = tmp_path / "rollout"
     cmd = rollout_cmd(policy_dir, "local/rollout_pick_test", root, "pick up the peg", episode_time_s=1)
     refused = subprocess.run(cmd, env=_env(tmp_path), capture_output=True, text=True, timeout=300)
-    assert refused.returncode != 0 and "--robot.task=pick" in refused.stdout + refused.stderr, \
-        (refused.stdout + refused.stderr)[-3000:]
+    assert refused.returncode == 2 and "--robot.task=pick" in refused.stderr, (refused.stdout + refused.stderr)[-3000:]
+    assert "Traceback" not in refused.stderr  # a user error: one `error: ...` line
+    assert [ln for ln in refused.stderr.splitlines() if ln.startswith("error:")][0].count("--robot.task=pick") == 1
     assert not root.exists()
     proc = subprocess.run([*cmd, "--robot.task=pick"], env=_env(tmp_path), capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 
 from ..datasets import schema
+from ..errors import UserError
 from ..teleop.action_keys import GRIPPER_KEY
 
 PROG = "lerobot-equicontact rollout"
@@ -53,13 +54,13 @@ def _policy_layout(policy_cfg) -> tuple[bool, tuple[str, ...]]:
     state = (policy_cfg.input_features or {}).get(schema.STATE)
     action = (policy_cfg.output_features or {}).get(schema.ACTION)
     if state is None or state.shape[-1] not in (schema.EE_STATE_DIM, schema.REL_POSE_DIM):
-        raise ValueError(
+        raise UserError(
             f"--policy.path: the policy's {schema.STATE} is {None if state is None else tuple(state.shape)}; the "
             f"EE-frame deployment feeds [GCEV, wrench] ({schema.EE_STATE_DIM}) or GCEV ({schema.REL_POSE_DIM}). "
             "Train on a dataset converted with `lerobot-equicontact convert`."
         )
     if action is None or action.shape[-1] not in (schema.EE_ACTION_DIM, schema.EE_ACTION_DIM + 1):
-        raise ValueError(
+        raise UserError(
             f"--policy.path: the policy's {schema.ACTION} is {None if action is None else tuple(action.shape)}; the "
             f"EE-frame deployment decodes [p, rotvec, log10 gains] ({schema.EE_ACTION_DIM}), + {GRIPPER_KEY} for the "
             f"pick variant ({schema.EE_ACTION_DIM + 1}). Train on a dataset converted with `lerobot-equicontact convert`."
@@ -73,7 +74,7 @@ def _check_robot_takes(robot_action_features: dict, extras: tuple[str, ...], rob
     missing = [k for k in extras if k not in robot_action_features]
     if missing:
         hint = " Use --robot.task=pick (the simulator's free peg and actuated fingers)." if robot_type == "equicontact_sim" else ""
-        raise ValueError(
+        raise UserError(
             f"--policy.path: the policy emits {missing} (G-CompACT's pick variant) but --robot.type={robot_type} "
             f"has no such action (its actions: {sorted(robot_action_features)}).{hint}"
         )
@@ -95,7 +96,7 @@ def rollout_with_equicontact_processors(cfg) -> None:
     init_logging()
     logger = logging.getLogger(__name__)
     if not isinstance(cfg.inference, SyncInferenceConfig):
-        raise ValueError(
+        raise UserError(
             f"--inference.type={cfg.inference.type}: only 'sync' is supported here; LeRobot's RTC engine reads "
             "the robot's '.pos' joint features, which a pose-commanded robot does not have."
         )
@@ -112,7 +113,7 @@ def rollout_with_equicontact_processors(cfg) -> None:
                                 robot_action_processor=robot_action_proc, robot_observation_processor=robot_obs_proc)
     try:
         _check_robot_takes(ctx.hardware.robot_wrapper.action_features, extras, getattr(cfg.robot, "type", "?"))
-    except ValueError:
+    except UserError:
         # checked on the connected robot (its action features), before any action was sent to it
         ctx.hardware.robot_wrapper.inner.disconnect()
         dataset = ctx.data.dataset

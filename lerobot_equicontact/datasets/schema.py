@@ -50,6 +50,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..errors import UserError
+
 STATE = "observation.state"
 #: split (pre-unification) world layout and env observation keys; see the module docstring
 WRENCH = "observation.wrench"
@@ -102,7 +104,7 @@ HOW_TO_RECORD = (
 )
 
 
-class SchemaError(ValueError):
+class SchemaError(UserError):
     """A dataset's features do not have this project's layout; the message names what is missing."""
 
 
