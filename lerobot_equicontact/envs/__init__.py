@@ -9,13 +9,16 @@ from __future__ import annotations
 
 from .presets import PRESETS, Preset, sample_platform_pose, sample_start_pose
 
-GYM_ID = "lerobot_equicontact/PegInHole-v0"
 
 __all__ = ["GYM_ID", "PRESETS", "PegInHoleEnv", "Preset", "ScriptedExpert", "ScriptedPickExpert", "sample_platform_pose",
            "sample_start_pose"]
 
 
 def __getattr__(name: str):
+    if name == "GYM_ID":
+        from .registration import GYM_ID
+
+        return GYM_ID
     if name == "PegInHoleEnv":
         from .pih_env import PegInHoleEnv
 

@@ -8,19 +8,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import gymnasium as gym
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from ..datasets import schema
+from .registration import GYM_ID  # importing it registers the Gym id (async eval workers import this module)
 from ..errors import UserError
 
-GYM_ID = "lerobot_equicontact/PegInHole-v0"
 GRIPPER_OBS = "observation.gripper"  # finger opening (m), task="pick"
 
-if GYM_ID not in gym.registry:
-    gym.register(id=GYM_ID, entry_point="lerobot_equicontact.envs.pih_env:PegInHoleEnv", max_episode_steps=300)
 
 
 @EnvConfig.register_subclass("equicontact_pih")
