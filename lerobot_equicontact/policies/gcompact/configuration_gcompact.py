@@ -33,6 +33,7 @@ from lerobot.configs import FeatureType, PolicyFeature, PreTrainedConfig
 from lerobot.policies.act.configuration_act import ACTConfig
 
 from lerobot_equicontact.datasets import schema
+from lerobot_equicontact.errors import UserError
 
 VARIANT_DIMS: dict[str, tuple[int, int]] = {
     # variant: (observation.state dim, action dim) of the dataset / deployment features
@@ -121,42 +122,94 @@ class GCompactConfig(ACTConfig):
         # ACTConfig.__post_init__ rejects non-"resnet*" backbones; run the base one and ACT's checks here.
         PreTrainedConfig.__post_init__(self)
         if self.variant not in VARIANT_DIMS:
-            raise ValueError(f"`variant` must be one of {sorted(VARIANT_DIMS)}, got {self.variant!r}.")
+            raise UserError(f"--policy.variant must be one of {sorted(VARIANT_DIMS)}, got {self.variant!r}.")
         if self.prompt_set is None:
             self.prompt_set = VARIANT_PROMPT_SET[self.variant]
         if self.vision_backbone not in VISION_BACKBONES:
-            raise ValueError(
-                f"`vision_backbone` must be one of {VISION_BACKBONES}, got {self.vision_backbone!r}."
-            )
+            raise UserError(f"--policy.vision_backbone must be one of {VISION_BACKBONES}, got {self.vision_backbone!r}.")
+        self._validate_sizes()
         if self.temporal_ensemble_coeff is not None and self.n_action_steps > 1:
             raise NotImplementedError(
                 "`n_action_steps` must be 1 when using temporal ensembling (a prediction every step). "
                 "For chunked execution set `temporal_ensemble_coeff=null` and `n_action_steps` <= chunk_size."
             )
         if self.n_action_steps > self.chunk_size:
-            raise ValueError(
-                f"`n_action_steps` ({self.n_action_steps}) cannot exceed `chunk_size` ({self.chunk_size})."
+            raise UserError(
+                f"--policy.n_action_steps ({self.n_action_steps}) cannot exceed --policy.chunk_size "
+                f"({self.chunk_size}): lower n_action_steps or raise chunk_size."
             )
         if self.n_obs_steps != 1:
-            raise ValueError(f"G-CompACT uses the current observation only: `n_obs_steps` must be 1, got {self.n_obs_steps}.")
-        if len(self.fixed_gains) != schema.GAIN_DIM or min(self.fixed_gains) <= 0:
-            raise ValueError(f"`fixed_gains` must be 6 positive linear gains (Kp xyz, KR xyz), got {self.fixed_gains}.")
+            raise UserError(f"G-CompACT uses the current observation only: --policy.n_obs_steps must be 1, got {self.n_obs_steps}.")
+        if len(self.fixed_gains) != schema.GAIN_DIM or not all(math.isfinite(g) and g > 0 for g in self.fixed_gains):
+            raise UserError(
+                f"--policy.fixed_gains must be 6 finite positive linear gains (Kp xyz, KR xyz), got {self.fixed_gains}."
+            )
         if not self.cameras:
-            raise ValueError("`cameras` must name at least one camera (default: wrist_left, wrist_right).")
-        if self.text_embedding_dim <= 0:
-            raise ValueError(f"`text_embedding_dim` must be positive, got {self.text_embedding_dim}.")
+            raise UserError("--policy.cameras must name at least one camera (default: wrist_left, wrist_right).")
         if self.inference_prompts is not None and len(self.inference_prompts) == 0:
-            raise ValueError("`inference_prompts` is an empty list: give prompts or null to use `prompt_set`.")
+            raise UserError("--policy.inference_prompts is an empty list: give prompts, or null to use --policy.prompt_set.")
         if self.inference_prompts is None:
             from lerobot_equicontact.prompts import PROMPT_SETS
 
             if self.prompt_set not in PROMPT_SETS:
-                raise ValueError(f"`prompt_set` must be one of {sorted(PROMPT_SETS)}, got {self.prompt_set!r}.")
-        if self.reference_noise_position < 0 or self.reference_noise_rotation_deg < 0:
-            raise ValueError("`reference_noise_position` and `reference_noise_rotation_deg` must be >= 0.")
-        if not (self.normalized_noise_std >= 0 and math.isfinite(self.normalized_noise_std)):
-            raise ValueError(f"`normalized_noise_std` must be a finite std >= 0 (authors' code: 0.02), "
-                             f"got {self.normalized_noise_std}.")
+                raise UserError(f"--policy.prompt_set must be one of {sorted(PROMPT_SETS)}, got {self.prompt_set!r}.")
+
+    def _validate_sizes(self) -> None:
+        """Numeric fields that would otherwise fail late (data loader, first forward) or train silently wrong."""
+
+        def positive_int(name: str, hint: str) -> None:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise UserError(f"--policy.{name} must be an integer >= 1 ({hint}), got {value!r}.")
+
+        positive_int("chunk_size", "the number of future actions predicted per query; the paper uses 60")
+        positive_int("n_action_steps", "actions executed per prediction, at most --policy.chunk_size; 1 with temporal ensembling")
+        positive_int("dim_model", "the transformer width, a multiple of 4 and of --policy.n_heads")
+        positive_int("n_heads", "attention heads; --policy.dim_model must be a multiple of it")
+        positive_int("dim_feedforward", "the transformer's feed-forward width")
+        positive_int("n_encoder_layers", "transformer encoder layers")
+        positive_int("n_decoder_layers", "transformer decoder layers; ACT uses 1")
+        positive_int("latent_dim", "the CVAE latent size")
+        if self.use_vae:
+            positive_int("n_vae_encoder_layers", "CVAE encoder layers, or set --policy.use_vae=false")
+        positive_int("text_embedding_dim", "the text encoder's projection_dim, 512 for CLIP ViT-B/32")
+        if self.dim_model % self.n_heads:
+            raise UserError(
+                f"--policy.dim_model ({self.dim_model}) must be a multiple of --policy.n_heads ({self.n_heads}): "
+                "attention splits the width evenly across heads."
+            )
+        if self.dim_model % 4:
+            raise UserError(
+                f"--policy.dim_model ({self.dim_model}) must be a multiple of 4 (the 2D sine position embedding of the "
+                "image tokens splits it into x and y halves of sine/cosine pairs): e.g. 32, 256 or 512."
+            )
+        if self.feedforward_activation not in ("relu", "gelu", "glu"):
+            raise UserError(
+                f"--policy.feedforward_activation must be 'relu', 'gelu' or 'glu', got {self.feedforward_activation!r}."
+            )
+
+        def finite(name: str, low: float, hint: str, *, strict: bool = False, high: float | None = None) -> None:
+            value = getattr(self, name)
+            ok = isinstance(value, (int, float)) and math.isfinite(value) and (value > low if strict else value >= low)
+            ok = ok and (high is None or value < high)
+            if not ok:
+                bound = f"> {low}" if strict else f">= {low}"
+                bound += "" if high is None else f" and < {high}"
+                raise UserError(f"--policy.{name} must be a finite number {bound} ({hint}), got {value!r}.")
+
+        finite("dropout", 0.0, "a probability; ACT uses 0.1", high=1.0)
+        finite("kl_weight", 0.0, "weight of the CVAE's KL term; ACT uses 10")
+        finite("optimizer_lr", 0.0, "the paper uses 1e-5", strict=True)
+        finite("optimizer_lr_backbone", 0.0, "the paper uses 1e-5, equal to --policy.optimizer_lr")
+        finite("optimizer_weight_decay", 0.0, "ACT uses 1e-4")
+        finite("reference_noise_position", 0.0, "metres per axis; the paper uses 0.02")
+        finite("reference_noise_rotation_deg", 0.0, "degrees per Euler angle; the paper uses 8")
+        finite("normalized_noise_std", 0.0, "the authors' code uses 0.02; 0 disables it")
+        if self.temporal_ensemble_coeff is not None and not math.isfinite(self.temporal_ensemble_coeff):
+            raise UserError(
+                f"--policy.temporal_ensemble_coeff must be a finite number (the paper uses 0.01) or null for chunked "
+                f"execution, got {self.temporal_ensemble_coeff!r}."
+            )
 
     @property
     def model_state_dim(self) -> int:
@@ -189,23 +242,33 @@ class GCompactConfig(ACTConfig):
         missing = [k for k in self.camera_keys if k not in features]
         if missing:
             found = [k for k, f in features.items() if f.type is FeatureType.VISUAL]
-            raise ValueError(
+            raise UserError(
                 f"G-CompACT reads the cameras {self.camera_keys}, but {missing} are not among the input "
                 f"features (image inputs found: {found}). Record/convert the dataset with both wrist cameras, "
                 "rename them with `--rename_map`, or set `--policy.cameras` to the available camera names."
             )
+        for k in self.camera_keys:
+            shape = tuple(features[k].shape)
+            if len(shape) != 3 or shape[0] != 3 or min(shape) < 1:
+                raise UserError(
+                    f"`{k}` must be an RGB image feature (3, H, W), got shape {shape}: record/convert the dataset "
+                    "with RGB cameras (the backbone reads 3 channels, channels first)."
+                )
         shapes = {tuple(features[k].shape) for k in self.camera_keys}
         if len(shapes) != 1:
-            raise ValueError(f"All cameras must have the same shape (C, H, W), got {shapes} for {self.camera_keys}.")
+            raise UserError(
+                f"All cameras must have the same shape (C, H, W), got {sorted(shapes)} for {self.camera_keys}: "
+                "record/convert the dataset with one image size for every camera."
+            )
         state = self.robot_state_feature
         expected_state = "[GCEV (6), wrench (6)]" + ("" if self.variant == "place" else ", of which the pick variant reads the GCEV")
         if state is None:
-            raise ValueError(
+            raise UserError(
                 f"G-CompACT needs `observation.state` = {expected_state} (an end-effector-frame dataset from "
                 "`lerobot-equicontact convert`); it is missing from the input features."
             )
         if tuple(state.shape) != (state_dim,):
-            raise ValueError(
+            raise UserError(
                 f"`observation.state` must be {expected_state}, shape ({state_dim},) for variant "
                 f"{self.variant!r}; got {tuple(state.shape)}. A world-frame dataset (9-d pose) must first be "
                 "converted with `lerobot-equicontact convert`. The state must be the one the env processors give "
@@ -216,22 +279,53 @@ class GCompactConfig(ACTConfig):
         expected_action = "[p, rotvec, log10 gains]" if self.variant == "place" else "[p, rotvec, log10 gains, gripper]"
         if action is None or tuple(action.shape) != (action_dim,):
             got = None if action is None else tuple(action.shape)
-            hint = ""
-            if got == (schema.EE_ACTION_DIM + 1,) and self.variant == "place":
-                hint = " A 13-column action is a converted pick dataset's: use `--policy.variant=pick`."
-            elif got == (schema.EE_ACTION_DIM,) and self.variant == "pick":
-                hint = " A 12-column action has no gripper command (an insertion dataset): use `--policy.variant=place`."
-            raise ValueError(
+            raise UserError(
                 f"`action` must be {expected_action}, shape ({action_dim},) for variant {self.variant!r}; "
-                f"got {got}. Train on an end-effector-frame dataset (`lerobot-equicontact convert`; pick: of a "
-                f"`collect --task pick` dataset).{hint}"
+                f"{self._action_mismatch_fix(got)}"
             )
         if self.reference_noise:
             pose = features.get(schema.EE_POSE_IN_REF)
             if pose is None or tuple(pose.shape) != (schema.WORLD_POSE_DIM,):
-                raise ValueError(
+                raise UserError(
                     f"`reference_noise=true` re-draws the reference from `{schema.EE_POSE_IN_REF}` (9: "
                     "g_ref^-1 g as [p, rot6d]), which the input features lack or have with another shape "
                     f"({None if pose is None else tuple(pose.shape)}). Use a dataset from "
                     "`lerobot-equicontact convert`, or set `--policy.reference_noise=false`."
                 )
+
+    def _features_source(self) -> str | None:
+        """Where the features being validated come from: LeRobot's ``make_policy`` sets the input and
+        output features from a dataset (``lerobot-train``: it also sets ``_runtime_dataset_meta``) or,
+        without one, the output features from the env (``lerobot-eval`` of ``pretrained_path``: the
+        input features are the checkpoint's). ``None``: built directly, unknown."""
+        if getattr(self, "_runtime_dataset_meta", None) is not None:
+            return "dataset"
+        if self.pretrained_path:
+            return "env"
+        return None
+
+    def _action_mismatch_fix(self, got: tuple | None) -> str:
+        """The second half of the action-shape message: what was given and the fix where it was given."""
+        world = got in ((schema.WORLD_ACTION_DIM,), (schema.WORLD_ACTION_DIM + 1,), (schema.WORLD_POSE_DIM,))
+        pick_action, place_action = (schema.EE_ACTION_DIM + 1,), (schema.EE_ACTION_DIM,)
+        source = self._features_source()
+        if source == "env":
+            fix = f"the env's action is {got}."
+            if world or got is None:
+                fix += (" The env runs in the world frame: evaluate an end-effector-frame G-CompACT with "
+                        "`--env.policy_frame=ee` (its processors feed [GCEV, wrench] and turn the policy's actions "
+                        "into world actions).")
+            elif got == pick_action and self.variant == "place":
+                fix += " A 13-column action is the pick env's: evaluate this insertion policy with `--env.task=insert`."
+            elif got == place_action and self.variant == "pick":
+                fix += " A 12-column action is the insertion env's: evaluate this pick policy with `--env.task=pick`."
+            return fix
+        fix = f"the dataset's action is {got}." if source == "dataset" else f"got {got}."
+        fix += (" Train on an end-effector-frame dataset (`lerobot-equicontact convert`; pick: of a "
+                "`collect --task pick` dataset)")
+        fix += "." if source == "dataset" else "; when evaluating, run the env with `--env.policy_frame=ee`."
+        if got == pick_action and self.variant == "place":
+            fix += " A 13-column action is a converted pick dataset's: use `--policy.variant=pick`."
+        elif got == place_action and self.variant == "pick":
+            fix += " A 12-column action has no gripper command (an insertion dataset): use `--policy.variant=place`."
+        return fix
