@@ -293,8 +293,8 @@ def test_processor_save_load_and_default_step_names(tmp_path):
     }
     pre, post = make_gcompact_pre_post_processors(cfg, stats)
     names = [type(s).__name__ for s in pre.steps]
-    assert names == ["RenameObservationsProcessorStep", "AddBatchDimensionProcessorStep", "ReferenceNoiseStep",
-                     "DeviceProcessorStep", "NormalizerProcessorStep"]
+    assert names == ["RenameObservationsProcessorStep", "AddBatchDimensionProcessorStep", "PolicyInputCheckStep",
+                     "ReferenceNoiseStep", "DeviceProcessorStep", "NormalizerProcessorStep"]
     pre.save_pretrained(tmp_path), post.save_pretrained(tmp_path)
     pre2, post2 = make_pre_post_processors(
         cfg, pretrained_path=str(tmp_path),

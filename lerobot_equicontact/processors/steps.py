@@ -12,6 +12,8 @@ Thin wrappers around :mod:`.frames`; importing this module registers them with
   measured pose (from the transition, or the paired observation step when the pipeline sees only
   the action, as ``lerobot-eval``'s env post-processor does); ``extra_action_dim`` trailing
   columns (the pick task's gripper command: 13 -> 16) are passed through unchanged.
+* ``equicontact/policy_input_check`` — the observation against the policy's input features
+  (present, per-sample shapes, finite state), with the deployment fix in each message.
 * ``equicontact/reference_noise`` — training-time reference-frame noise on the GCEV.
 * ``equicontact/gcompact_fixed_gains`` — G-CompACT pick variant's post-processor step: fixed
   admittance gains written into the EE action's gain columns.
@@ -34,6 +36,7 @@ from lerobot.processor.pipeline import ProcessorStep, ProcessorStepRegistry
 from lerobot.lerobot_types import TransitionKey
 
 from ..datasets import schema
+from ..errors import UserError
 from . import frames
 from .frames import ActionConvention, ActionConventionError
 
@@ -292,6 +295,108 @@ class EEToWorldActionStep(ProcessorStep):
         return out
 
 
+def check_policy_inputs(observation: dict, shapes: dict[str, Any], finite_keys: list[str] | tuple[str, ...] = ()) -> None:
+    """Raise a :class:`UserError` naming the key, the shapes and the fix unless ``observation`` fits.
+
+    ``shapes``: per-sample shape of every input the policy reads (``(12,)`` for the state, ``(3, H, W)``
+    per camera, as in the checkpoint's ``input_features``); the observation's tensors carry a leading
+    batch dimension. ``finite_keys``: inputs that must hold no NaN/inf. Shared by
+    :class:`PolicyInputCheckStep` (before the normalizer) and the G-CompACT policy itself.
+    """
+    for key, expected in shapes.items():
+        expected = tuple(int(d) for d in expected)
+        value = observation.get(key)
+        if value is None:
+            if key.startswith(schema.IMAGE_PREFIX):
+                given = sorted(k for k in observation if k.startswith(schema.IMAGE_PREFIX))
+                read = [k for k in shapes if k.startswith(schema.IMAGE_PREFIX)]
+                raise UserError(
+                    f"The observation has no `{key}` (the policy reads {read}; "
+                    f"image inputs given: {given}): evaluate with the cameras it was trained on (`--env.cameras`), "
+                    "or map your camera names onto them with `--rename_map`."
+                )
+            raise UserError(
+                f"The observation has no `{key}` {expected} the policy was trained on"
+                + (" ([GCEV, wrench]): run it behind the end-effector-frame processors (`--env.policy_frame=ee`, "
+                   "or the equicontact robot processors)." if key == schema.STATE else
+                   ": give it, or map yours onto it with `--rename_map`.")
+            )
+        shape = tuple(value.shape)
+        if len(shape) != len(expected) + 1:
+            raise UserError(
+                f"`{key}` has shape {shape}, expected a batch (B, {', '.join(map(str, expected))}): run the "
+                "observation through the policy's pre-processor (it adds the batch dimension) before the policy."
+            )
+        per_sample = shape[1:]
+        if per_sample == expected:
+            continue
+        if len(expected) == 3:  # an image (C, H, W)
+            c, h, w = expected
+            if per_sample == (h, w, c) and per_sample[0] != c:
+                fix = "give channels-first (C, H, W) float images, as LeRobot's `preprocess_observation` makes them."
+            elif per_sample[0] != c:
+                fix = f"give {c}-channel RGB images."
+            else:
+                size = f"`--env.image_size={h}`" if h == w else f"{h}x{w} (H x W) images"
+                fix = f"evaluate at the training resolution, {size} (a robot: set the camera to {w}x{h} or resize its frames)."
+            raise UserError(f"`{key}` is {per_sample} per sample, the policy was trained on {expected} (C, H, W): {fix}")
+        if key == schema.STATE:
+            what = " (9 entries, a world-frame pose)" if per_sample == (schema.WORLD_POSE_DIM,) else ""
+            raise UserError(
+                f"`{key}` is {per_sample} per sample{what}, the policy was trained on {expected} ([GCEV, wrench] "
+                "from `lerobot-equicontact convert`): deploy it with the env processors of `--env.policy_frame=ee` "
+                "(or the equicontact robot processors)."
+            )
+        raise UserError(f"`{key}` is {per_sample} per sample, the policy was trained on {expected}.")
+    for key in finite_keys:
+        value = observation.get(key)
+        if not isinstance(value, torch.Tensor) or not value.is_floating_point():
+            continue
+        finite = torch.isfinite(value)
+        if not bool(finite.all()):
+            rows = finite.reshape(finite.shape[0], -1).all(-1) if finite.ndim > 1 else finite.all().reshape(1)
+            bad = (~rows).nonzero().flatten().tolist()
+            raise UserError(
+                f"`{key}` holds NaN/inf (sample(s) {bad} of the batch): the env/robot observation is broken (a "
+                "diverged simulation, a dropped pose or F/T reading) and the policy would output NaN actions; "
+                "fix the source or end the episode."
+            )
+
+
+@ProcessorStepRegistry.register("equicontact/policy_input_check")
+@dataclass
+class PolicyInputCheckStep(ProcessorStep):
+    """Check the observation against the policy's input features, before the normalizer.
+
+    ``shapes``: per-sample shape of each input read (the checkpoint's ``input_features``);
+    ``finite_keys``: inputs that must be finite. Runs after LeRobot's batching step, on every call
+    (training batches and deployment observations); see :func:`check_policy_inputs`. A wrong image
+    size (``--env.image_size``) or camera layout would otherwise run silently, and a wrong state
+    width would fail inside the normalizer without naming the fix.
+    """
+
+    shapes: dict[str, list[int]] = field(default_factory=dict)
+    finite_keys: list[str] = field(default_factory=lambda: [schema.STATE])
+
+    def __post_init__(self) -> None:
+        self.shapes = {k: [int(d) for d in v] for k, v in self.shapes.items()}
+        self.finite_keys = list(self.finite_keys)
+
+    def __call__(self, transition: dict) -> dict:
+        obs = transition.get(TransitionKey.OBSERVATION)
+        if obs is not None:
+            check_policy_inputs(obs, self.shapes, self.finite_keys)
+        return transition
+
+    def get_config(self) -> dict[str, Any]:
+        return {"shapes": {k: list(v) for k, v in self.shapes.items()}, "finite_keys": list(self.finite_keys)}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
 @dataclass
 class _TrainingNoiseStep(ProcessorStep):
     """Base of the training-time noise steps: an optional seeded generator, and the rule that only
@@ -351,6 +456,16 @@ class ReferenceNoiseStep(_TrainingNoiseStep):
         obs = dict(obs)
         state = _as_tensor(obs[self.state_key])
         h = _as_tensor(obs[self.ee_pose_in_ref_key]).to(state)
+        if h.ndim == state.ndim - 1:
+            # A single sample (``preprocessor(dataset[i])``): LeRobot's batching step batches
+            # ``observation.state`` but not ``observation.ee_pose_in_ref``.
+            h = h.unsqueeze(0)
+        if h.shape[:-1] != state.shape[:-1] or h.shape[-1] != schema.WORLD_POSE_DIM:
+            raise ValueError(
+                f"equicontact/reference_noise: '{self.ee_pose_in_ref_key}' has shape {tuple(h.shape)}, expected "
+                f"{(*state.shape[:-1], schema.WORLD_POSE_DIM)} to match '{self.state_key}' {tuple(state.shape)} "
+                "(one [p, rot6d] pose per sample, as lerobot-equicontact convert writes it)."
+            )
         gen = self._generator
         if gen is not None and h.device.type != "cpu":
             h_cpu = h.cpu()

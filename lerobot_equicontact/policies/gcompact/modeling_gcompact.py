@@ -43,7 +43,10 @@ from lerobot.policies.act.modeling_act import (
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import OBS_STATE
 
+from lerobot_equicontact.processors.steps import check_policy_inputs
+
 from .configuration_gcompact import GCompactConfig
+from .processor_gcompact import policy_input_shapes
 from .text import TaskTextEmbedder
 from .vision import FiLM, FiLMedBackbone, fold_frozen_batchnorms, make_vision_trunk
 
@@ -126,6 +129,7 @@ class GCompactPolicy(ACTPolicy):
         self.register_buffer("prompt_embedding_key", torch.tensor(0, dtype=torch.int64))
         self.register_buffer("prompt_embedding_ready", torch.tensor(False))
         self.inference_optimized = False
+        self._input_shapes = policy_input_shapes(config)
         self.reset()
 
     @torch.no_grad()
@@ -201,6 +205,9 @@ class GCompactPolicy(ACTPolicy):
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
         """``(B, chunk_size, action_dim)`` normalized actions, conditioned on the prompt-set mean."""
         self.eval()
+        # The checkpoint's input shapes (a 64x64 policy on a 32x32 env would otherwise run silently),
+        # also for pre-processors saved before they had the `equicontact/policy_input_check` step.
+        check_policy_inputs(batch, self._input_shapes, (OBS_STATE,))
         text = None
         if self.config.use_film:
             text = self.inference_text_embedding().expand(batch[OBS_STATE].shape[0], -1)

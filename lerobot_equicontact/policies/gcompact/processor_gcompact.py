@@ -3,6 +3,7 @@
 Pre-processor::
 
     rename_observations_processor -> to_batch_processor
+    -> equicontact/policy_input_check (state and camera shapes of ``input_features``, finite state)
     -> equicontact/reference_noise (only if ``config.reference_noise``)
     -> device_processor -> normalizer_processor
     -> equicontact/normalized_noise (only if ``config.normalized_noise_std > 0``)
@@ -32,9 +33,22 @@ from lerobot.processor import PolicyAction, PolicyProcessorPipeline
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
 from lerobot_equicontact.datasets import schema
-from lerobot_equicontact.processors.steps import FixedGainsStep, NormalizedNoiseStep, ReferenceNoiseStep
+from lerobot_equicontact.processors.steps import (
+    FixedGainsStep,
+    NormalizedNoiseStep,
+    PolicyInputCheckStep,
+    ReferenceNoiseStep,
+)
 
 from .configuration_gcompact import GCompactConfig
+
+
+def policy_input_shapes(config: GCompactConfig) -> dict[str, list[int]]:
+    """Per-sample shape of every input the network reads: ``observation.state`` and the cameras."""
+    shapes = {key: list(feature.shape) for key, feature in config.image_features.items()}
+    if config.robot_state_feature is not None:
+        shapes = {schema.STATE: list(config.robot_state_feature.shape), **shapes}
+    return shapes
 
 
 def make_gcompact_pre_post_processors(
@@ -46,7 +60,7 @@ def make_gcompact_pre_post_processors(
 ]:
     """The G-CompACT pre/post-processors (see module docstring) for ``config`` and ``dataset_stats``."""
     steps = make_default_policy_processor_steps(config, dataset_stats, normalizer_device=config.device)
-    input_steps = [steps.rename_observations, steps.add_batch_dim]
+    input_steps = [steps.rename_observations, steps.add_batch_dim, PolicyInputCheckStep(shapes=policy_input_shapes(config))]
     if config.reference_noise:
         input_steps.append(
             ReferenceNoiseStep(
