@@ -28,6 +28,7 @@ def run(*argv, cwd=None):
         (["train-edf", "--output-dir", "x", "--lr", "nan"], "--lr"),
         (["train-edf", "--output-dir", "x", "--num-any-scenes", "-1"], "--num-any-scenes"),
         (["train-edf"], "--output-dir"),
+        (["train-edf", "--output-dir", "x", "--init", "./no_such_edf"], "--init"),
     ],
 )
 def test_bad_flags_and_values_are_one_line(argv, flag, tmp_path):

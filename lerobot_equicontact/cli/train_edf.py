@@ -40,6 +40,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.init:  # a missing folder is one line, before torch loads
+        from lerobot_equicontact.envs.validation import checkpoint_source
+
+        checkpoint_source(args.init, "--init")
     import json
     import time
     from pathlib import Path
