@@ -45,3 +45,35 @@ def test_without_the_plugin_lerobot_prints_the_long_error():
     out = _run("")
     assert "BACKEND=pyav" in out.stdout
     assert out.stderr.count("cannot open shared object file") >= 4
+
+
+def test_torchcodec_loads_and_decodes_the_projects_videos_like_pyav(tmp_path):
+    """With the README's system packages (Debian's ffmpeg), LeRobot decodes with torchcodec, and
+    the frames equal pyav's."""
+    import torch
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.utils.import_utils import get_safe_default_video_backend
+
+    from lerobot_equicontact.datasets import schema
+    from lerobot_equicontact.datasets.synthetic import write_synthetic_world_dataset
+
+    assert get_safe_default_video_backend() == "torchcodec", "install FFmpeg's shared libraries: apt-get install ffmpeg"
+    write_synthetic_world_dataset("local/v", tmp_path / "v", 1, 12, 32, seed=0)
+    keys = [schema.image_key(cam) for cam in schema.WRIST_CAMERAS]
+    frames = {}
+    for backend in ("torchcodec", "pyav"):
+        ds = LeRobotDataset("local/v", root=tmp_path / "v", video_backend=backend)
+        frames[backend] = torch.stack([torch.stack([ds[i][k] for k in keys]) for i in (0, 5, 11)])
+    assert frames["torchcodec"].shape == (3, 2, 3, 32, 32)
+    assert torch.equal(frames["torchcodec"], frames["pyav"])
+    assert frames["pyav"].std() > 0  # real images, not blanks
+
+
+def test_lerobot_info_and_train_help_print_no_torchcodec_error():
+    import os
+
+    bindir = os.path.dirname(sys.executable)
+    for cmd in ([os.path.join(bindir, "lerobot-info")], [os.path.join(bindir, "lerobot-train"), "--help"]):
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env={**os.environ, "HF_HUB_OFFLINE": "1"})
+        assert out.returncode == 0, (cmd, out.stderr[-2000:])
+        assert "torchcodec" not in out.stderr and "Traceback" not in out.stderr, (cmd, out.stderr[-2000:])
