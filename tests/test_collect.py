@@ -83,10 +83,12 @@ def test_collected_dataset_converts_to_the_ee_frame(collected, tmp_path):
 
 
 def test_failed_expert_episodes_are_not_kept_and_nothing_is_left(tmp_path):
-    from lerobot_equicontact.datasets.collect import collect_demonstrations
+    from lerobot_equicontact.datasets.collect import CollectionIncomplete, collect_demonstrations
 
     root = tmp_path / "never"
-    with pytest.raises(RuntimeError, match=r"only 0/1 successful expert episodes after 2 attempts \(failures: \{'timeout': 2\}"):
+    with pytest.raises(CollectionIncomplete, match=r"only 0 of 1 expert episodes succeeded in 2 attempts \(failures: \{'timeout': 2\}\)"
+                       r".*nothing was kept") as info:
         collect_demonstrations("local/never", root, episodes=1, variant="floating", image_size=16,
                                max_episode_steps=3, max_attempts=2, progress=False)
-    assert list(tmp_path.iterdir()) == []
+    assert info.value.kept == 0 and info.value.root is None
+    assert list(tmp_path.iterdir()) == []  # no dataset, no temporary folder, no lock file

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import math
+import os
+import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,14 +21,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("--output-repo-id", required=True, help="repo id of the new dataset, e.g. local/pih_world")
-    p.add_argument("--root", required=True, help="directory to create (must not exist)")
+    p.add_argument("--root", required=True,
+                   help="directory to create (must not exist). Stopped early (Ctrl+C, SIGTERM, --max-attempts used "
+                        "up), collect keeps the finished episodes there as a dataset and exits non-zero")
     p.add_argument("--episodes", type=int, required=True, help="number of successful episodes to keep")
     p.add_argument("--preset", default="flat_in_dist", help="platform preset (flat_in_dist, flat_ood, tilted_30, ...)")
     p.add_argument("--variant", default="arm", choices=["arm", "floating"], help="Panda arm or floating gripper")
     p.add_argument("--task", default="insert", choices=["insert", "pick"],
                    help="insert: the peg held in the hand goes into the hole (action 15); pick: grasp the free peg "
                         "on the board and lift it (action 16, the last column is the gripper command gripper.cmd)")
-    p.add_argument("--image-size", type=int, default=128, help="square wrist-camera resolution")
+    p.add_argument("--image-size", type=int, default=128, help="square wrist-camera resolution (16..640)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--reference", default="ground_truth", choices=["ground_truth", "noisy"],
                    help="reference-frame provider recorded in observation.state ref_x..ref_r32 (noise is better added at training time)")
@@ -40,9 +45,31 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..datasets.collect import collect_demonstrations
+    from ..errors import UserError
 
-    result = collect_demonstrations(
+    noise = args.execution_noise
+    if noise is not None and not all(math.isfinite(v) and v >= 0 for v in noise):
+        raise UserError(f"--execution-noise: expected two finite numbers >= 0 (POS_MM ROT_DEG), got {noise[0]:g} {noise[1]:g}.")
+    from ..datasets.collect import CollectionStopped, collect_demonstrations
+
+    try:
+        result = _collect(args, collect_demonstrations)
+    except CollectionStopped as e:  # SIGINT/SIGTERM: the finished episodes are kept (the message says where)
+        print(f"error: {e}", file=sys.stderr)
+        return e.exit_status
+    except KeyboardInterrupt:  # Ctrl+C outside the collection loop (e.g. while starting up)
+        where = "nothing was written" if not os.path.lexists(args.root) else f"the dataset at {args.root} is complete"
+        print(f"error: collect interrupted by SIGINT; {where}.", file=sys.stderr)
+        return 130
+    print(
+        f"kept {result.episodes} successful episodes ({result.frames} frames) out of {result.attempts} attempts; "
+        f"{result.failed} failed {dict(result.failures) if result.failed else ''}-> {result.root}"
+    )
+    return 0
+
+
+def _collect(args: argparse.Namespace, collect_demonstrations):
+    return collect_demonstrations(
         repo_id=args.output_repo_id,
         root=args.root,
         episodes=args.episodes,
@@ -59,8 +86,3 @@ def run(args: argparse.Namespace) -> int:
         push_to_hub=args.push_to_hub,
         private=args.private,
     )
-    print(
-        f"kept {result.episodes} successful episodes ({result.frames} frames) out of {result.attempts} attempts; "
-        f"{result.failed} failed {dict(result.failures) if result.failed else ''}-> {result.root}"
-    )
-    return 0

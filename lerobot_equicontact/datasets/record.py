@@ -126,8 +126,10 @@ class WorldDatasetWriter:
             frame[schema.image_key(cam)] = img
         self.dataset.add_frame(frame)
 
-    def save_episode(self) -> None:
-        self.dataset.save_episode()
+    def save_episode(self, parallel_encoding: bool = True) -> None:
+        """Write the buffered frames as one episode. ``parallel_encoding=False`` encodes the cameras'
+        videos in this process (LeRobot otherwise starts one encoder process per camera)."""
+        self.dataset.save_episode(parallel_encoding=parallel_encoding)
         self.num_episodes += 1
 
     def discard_episode(self) -> None:
