@@ -19,6 +19,7 @@ import shutil
 import time
 from pathlib import Path
 
+from ..datasets.completeness import has_episodes
 from ._args import nonnegative_float, positive_int
 from ._pipeline import _bin, _read_success, _run
 
@@ -66,8 +67,9 @@ def run(args: argparse.Namespace) -> int:
     if args.force:
         for d in (world, ee, train_dir, out / "eval"):
             shutil.rmtree(d, ignore_errors=True)
-    if not (world / "meta" / "info.json").exists():
+    if not has_episodes(world, args.episodes):  # absent, or kept short by a stopped collect
         shutil.rmtree(world, ignore_errors=True)
+        shutil.rmtree(ee, ignore_errors=True)
         _run([_bin("lerobot-equicontact"), "collect", "--output-repo-id", "local/pih_world", "--root", str(world),
               "--episodes", str(args.episodes), "--preset", "flat_in_dist", "--variant", args.variant,
               "--image-size", str(args.image_size), "--seed", str(args.seed)])
