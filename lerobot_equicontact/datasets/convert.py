@@ -47,10 +47,11 @@ from . import schema
 
 logger = logging.getLogger(__name__)
 
-GCEV_NAMES = ["e_px", "e_py", "e_pz", "e_rx", "e_ry", "e_rz"]
+# the EE layout's names (defined in schema), as the lists written to meta/info.json
+GCEV_NAMES = list(schema.GCEV_NAMES)
 WRENCH_NAMES = list(schema.WRENCH_NAMES)
 POSE9_NAMES = list(schema.POSE_NAMES)
-EE_ACTION_NAMES = ["x", "y", "z", "rx", "ry", "rz", "log_kp_x", "log_kp_y", "log_kp_z", "log_kr_x", "log_kr_y", "log_kr_z"]
+EE_ACTION_NAMES = list(schema.EE_ACTION_NAMES)
 
 #: Features of the split (pre-unification) world layout and their expected shape.
 SPLIT_WORLD_FEATURES: dict[str, int] = {

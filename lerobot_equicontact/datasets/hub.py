@@ -107,9 +107,7 @@ def dataset_card_text(info: dict, reference_source: str | None = None, reference
     title = {"world": "world frame", "ee": "end-effector frame (left-invariant)"}[layout]
     action_names = list(info["features"].get(schema.ACTION, {}).get("names") or [])
     if layout == "ee":
-        from .convert import EE_ACTION_NAMES
-
-        action_names = [n for n in action_names if n not in EE_ACTION_NAMES]
+        action_names = [n for n in action_names if n not in schema.EE_ACTION_NAMES]
     source = reference_source or "not stated by the writer"
     noise = reference_noise or ("none recorded; add it at training time" if layout == "ee" else "not stated by the writer")
     parts = [

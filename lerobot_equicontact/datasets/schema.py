@@ -51,6 +51,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import UserError
+from ..geometry.layouts import POS_ROT6D_DIM
 
 STATE = "observation.state"
 #: split (pre-unification) world layout and env observation keys; see the module docstring
@@ -59,10 +60,11 @@ REFERENCE_POSE = "observation.reference_pose"
 EE_POSE_IN_REF = "observation.ee_pose_in_ref"
 ACTION = "action"
 IMAGE_PREFIX = "observation.images."
+#: the simulator's cameras (``envs.scene`` places them; ``--env.cameras`` chooses among them)
 WRIST_CAMERAS = ("wrist_left", "wrist_right")
 EXTERNAL_CAMERAS = ("external_left", "external_right")
 
-WORLD_POSE_DIM = 9  # [p, rot6d]
+WORLD_POSE_DIM = POS_ROT6D_DIM  # 9: [p, rot6d] (geometry.layouts defines the layout)
 WRENCH_DIM = 6
 GAIN_DIM = 6
 WORLD_ACTION_DIM = WORLD_POSE_DIM + GAIN_DIM  # 15
@@ -70,6 +72,7 @@ REL_POSE_DIM = 6  # [p, rotvec]
 EE_STATE_DIM = 12  # [gcev, wrench]
 EE_ACTION_DIM = REL_POSE_DIM + GAIN_DIM  # 12
 
+#: the control / recording rate (Hz): env steps, robot loop, datasets
 FPS = 30
 
 # ---------------------------------------------------------------- names of the world layout
@@ -96,6 +99,15 @@ STATE_SLICES: dict[str, slice] = {
 #: the parts of the world ``action`` (15 + optional extra columns)
 ACTION_PARTS: dict[str, tuple[str, ...]] = {"pose": POSE_NAMES, "gains": GAIN_NAMES}
 ACTION_NAMES: tuple[str, ...] = POSE_NAMES + GAIN_NAMES
+
+# ---------------------------------------------------------------- names of the end-effector layout
+#: ``GCEV(g, g_ref)`` = ``[e_p, e_R]`` (6), the first part of the EE ``observation.state``
+GCEV_NAMES: tuple[str, ...] = ("e_px", "e_py", "e_pz", "e_rx", "e_ry", "e_rz")
+#: the EE ``observation.state`` with F/T (12): GCEV then the wrench (:data:`WRENCH_NAMES`)
+EE_STATE_NAMES: tuple[str, ...] = GCEV_NAMES + WRENCH_NAMES
+#: the EE ``action`` (12): ``g^-1 g_d`` as ``[p, rotvec]`` + ``log10`` gains
+EE_ACTION_NAMES: tuple[str, ...] = ("x", "y", "z", "rx", "ry", "rz",
+                                    "log_kp_x", "log_kp_y", "log_kp_z", "log_kr_x", "log_kr_y", "log_kr_z")
 
 #: how to obtain a dataset with this layout (for error messages)
 HOW_TO_RECORD = (

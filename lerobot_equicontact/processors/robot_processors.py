@@ -49,22 +49,26 @@ from lerobot.processor.pipeline import (
 )
 from lerobot.lerobot_types import TransitionKey
 
-from ..datasets.convert import EE_ACTION_NAMES, GCEV_NAMES
-from ..datasets.convert import WRENCH_NAMES as EE_WRENCH_NAMES
-from ..teleop.action_keys import GAIN_KEYS, POSE_KEYS, REFERENCE_KEYS, WRENCH_KEYS
+from ..datasets import schema
 from . import frames
 from .frames import ActionConvention
 
 #: Where the contract is written down (quoted in error messages).
-CONTRACT = "docs/datasets.md, 'Deployment' (names: lerobot_equicontact/teleop/action_keys.py, datasets/convert.py)"
+CONTRACT = "docs/datasets.md, 'Deployment' (names: lerobot_equicontact/datasets/schema.py)"
 
+# The robot loop's flat-dict keys are the dataset names (teleop.action_keys re-exports the world ones).
+POSE_KEYS: tuple[str, ...] = schema.POSE_NAMES
+GAIN_KEYS: tuple[str, ...] = schema.GAIN_NAMES
+WRENCH_KEYS: tuple[str, ...] = schema.WRENCH_NAMES
+REFERENCE_KEYS: tuple[str, ...] = schema.REFERENCE_POSE_NAMES
 #: Names of the EE-frame ``observation.state`` (12) and ``action`` (12) of a converted dataset.
-EE_STATE_NAMES: tuple[str, ...] = tuple(GCEV_NAMES) + tuple(EE_WRENCH_NAMES)
-EE_GCEV_NAMES: tuple[str, ...] = tuple(GCEV_NAMES)
-EE_ACTION_KEYS: tuple[str, ...] = tuple(EE_ACTION_NAMES)
+EE_WRENCH_NAMES: tuple[str, ...] = schema.WRENCH_NAMES
+EE_STATE_NAMES: tuple[str, ...] = schema.EE_STATE_NAMES
+EE_GCEV_NAMES: tuple[str, ...] = schema.GCEV_NAMES
+EE_ACTION_KEYS: tuple[str, ...] = schema.EE_ACTION_NAMES
 EE_REL_POSE_KEYS: tuple[str, ...] = EE_ACTION_KEYS[:6]
 EE_LOG_GAIN_KEYS: tuple[str, ...] = EE_ACTION_KEYS[6:]
-WORLD_ACTION_KEYS: tuple[str, ...] = tuple(POSE_KEYS) + tuple(GAIN_KEYS)
+WORLD_ACTION_KEYS: tuple[str, ...] = schema.ACTION_NAMES
 
 
 def _read(data: Mapping[str, Any], keys: Sequence[str], step: str, what: str) -> np.ndarray:
