@@ -35,6 +35,7 @@ Inputs (rules implemented once, in :mod:`._backend` and :mod:`.checks`):
   The public ``check_pose``/``check_rotation`` helpers print the label they are given instead.
 """
 
+from ._backend import as_array, backend, is_torch  # for batched code written on top of geometry
 from .alignment import kabsch, principal_frame, rotation_angle, rotation_mean
 from .checks import check_pose, check_rotation, checks_disabled, checks_enabled, set_checks
 from .invariants import elastic_wrench, gcev

@@ -36,7 +36,7 @@ import numpy as np
 from .. import geometry as geo
 from ..control.gains import decode_gains, encode_gains
 from ..datasets import schema
-from ..geometry._backend import as_array, backend, is_torch
+from ..geometry import as_array, backend, is_torch
 
 #: Authors' reference-frame noise of the final placing model (shared notes, §1): ±20 mm, ±8°.
 DEFAULT_POSITION_NOISE = 0.02
