@@ -30,7 +30,7 @@ from . import scene as sc
 from . import validation as v
 from .presets import PRESETS, sample_platform_pose, sample_start_pose
 
-CONTROL_FPS = 30
+CONTROL_FPS = v.CONTROL_FPS  # datasets.schema.FPS, 30 Hz
 GAC_RATE_HZ = 200
 SUBSTEPS = round(1.0 / (CONTROL_FPS * sc.PHYSICS_DT))  # 20 physics steps per env step
 GAC_EVERY = round(1.0 / (GAC_RATE_HZ * sc.PHYSICS_DT))  # GAC update every 3 physics steps

@@ -6,20 +6,21 @@ Every check raises :class:`~lerobot_equicontact.errors.UserError` (a ``ValueErro
 one-line message that starts with the field's name as the caller spells it (``image_size`` for
 the env, ``--env.image_size`` for the config) and says what is accepted.
 
-Light module: ``os``, ``re``, ``math`` and numpy only (no MuJoCo, no torch, no network).
+Light module: numpy and the package's name modules only (no MuJoCo, no torch, no network). The
+checkpoint checks (:func:`checkpoint_source`) live in :mod:`lerobot_equicontact.reference.checkpoints`.
 """
 
 from __future__ import annotations
 
 import math
-import os
-import re
 from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
 
+from ..datasets.schema import EXTERNAL_CAMERAS, FPS, WRIST_CAMERAS
 from ..errors import UserError
+from ..reference.checkpoints import CheckpointNotFoundError, checkpoint_source
 
 __all__ = [
     "CONTROL_FPS",
@@ -38,8 +39,9 @@ __all__ = [
     "parse_reference",
 ]
 
-#: The env's control rate (Hz); fixed by the physics (600 Hz) / GAC (200 Hz) / policy (30 Hz) stack.
-CONTROL_FPS = 30
+#: The env's control rate (Hz, :data:`~lerobot_equicontact.datasets.schema.FPS`); fixed by the
+#: physics (600 Hz) / GAC (200 Hz) / policy (30 Hz) stack.
+CONTROL_FPS = FPS
 IMAGE_SIZE_RANGE = (16, 640)  # camera observations, pixels (square)
 RENDER_SIZE_RANGE = (16, 4096)  # env.render() frames, pixels (square)
 REFERENCE_CHOICES = ("ground_truth", "noisy", "registration", "diffedf:<checkpoint dir or Hub id user/name>")
@@ -50,11 +52,6 @@ TASKS = ("insert", "pick")
 PEG_SHAPES = ("square", "round")
 RENDER_MODES = ("rgb_array",)
 MAX_CLEARANCE = 0.01  # m, total (hole width - peg width)
-
-# huggingface_hub's repo-id rule (validate_repo_id): letters, digits, '-', '_', '.', no leading or
-# trailing '-'/'.', no '--' or '..', at most 96 characters per part.
-_HUB_PART = r"(?!.*(--|\.\.))[A-Za-z0-9](?:[\w.-]{0,94}[A-Za-z0-9])?"
-_HUB_ID = re.compile(rf"^{_HUB_PART}/{_HUB_PART}$")
 
 
 def check_int(value: Any, name: str, low: int, high: int | None = None, unit: str = "") -> int:
@@ -98,8 +95,6 @@ def check_choice(value: Any, name: str, choices: Iterable[str]) -> str:
 
 def check_cameras(value: Any, name: str) -> tuple[str, ...]:
     """Camera names, each known and listed once."""
-    from .scene import EXTERNAL_CAMERAS, WRIST_CAMERAS
-
     allowed = WRIST_CAMERAS + EXTERNAL_CAMERAS
     cams = (value,) if isinstance(value, str) else tuple(value)
     for cam in cams:
@@ -162,11 +157,6 @@ def parse_reference(value: Any, name: str) -> tuple[str, str | None]:
     raise UserError(f"{name}: unknown reference {value!r}; choose one of {choices}.")
 
 
-class CheckpointNotFoundError(UserError, FileNotFoundError):
-    """A checkpoint that is neither a directory nor a reachable Hub repo (a user error and a
-    ``FileNotFoundError``, what ``huggingface_hub`` raises for an uncached repo offline)."""
-
-
 def check_reference_for_task(value: Any, task: str, name: str) -> tuple[str, str | None]:
     """:func:`parse_reference`, and refuse the point-cloud providers for ``task="pick"``."""
     kind, checkpoint = parse_reference(value, name)
@@ -174,37 +164,3 @@ def check_reference_for_task(value: Any, task: str, name: str) -> tuple[str, str
         raise UserError(f"{name}: task='pick' needs a provider of the peg's grasp frame ('ground_truth' or 'noisy'); "
                         f"{value!r} estimates the platform from point clouds, not the peg.")
     return kind, checkpoint
-
-
-def _looks_like_path(s: str) -> bool:
-    if s.startswith(("/", ".", "~")) or s.endswith("/"):
-        return True
-    if any(sep in s for sep in {os.sep, os.altsep or "/", "\\"} - {"/"}):  # an OS separator other than '/'
-        return True
-    if re.match(r"^[A-Za-z]:", s):  # a Windows drive
-        return True
-    return s.count("/") > 1
-
-
-def checkpoint_source(checkpoint: str, name: str) -> tuple[str, str]:
-    """``("path", directory)`` or ``("hub", repo_id)`` for a checkpoint string, as users expect.
-
-    A path is something that exists, or that looks like one (starts with ``/``, ``.`` or ``~``,
-    has more than one ``/``, an OS separator other than ``/``, or a drive letter); a missing path
-    raises, naming ``name`` and the directory. Otherwise a valid ``user/name`` is a Hub repo id
-    (resolved later, by the loader). Anything else raises.
-    """
-    s = str(checkpoint)
-    expanded = os.path.expanduser(s)
-    if os.path.exists(expanded):
-        if not os.path.isdir(expanded):
-            raise UserError(f"{name}: {s!r} is a file; name the checkpoint directory (the folder written by "
-                            "`lerobot-equicontact train-edf --output-dir DIR`, with config.json and model.safetensors).")
-        return "path", expanded
-    if _looks_like_path(s) or not _HUB_ID.match(s):
-        why = "does not exist" if _looks_like_path(s) else "does not exist and is not a Hub repo id"
-        raise CheckpointNotFoundError(
-            f"{name}: the checkpoint directory {os.path.abspath(expanded)} {why}; give an existing directory "
-            "(`lerobot-equicontact train-edf --output-dir DIR` writes one) or a Hub repo id such as user/name."
-        )
-    return "hub", s

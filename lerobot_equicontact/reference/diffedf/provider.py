@@ -79,14 +79,14 @@ class DiffEDFReference(ReferenceProvider):
 
         Something that exists or looks like a path (``/``, ``.``, ``~``, more than one ``/``) is a
         folder, a ``user/name`` that is not a folder a Hub repo id
-        (:func:`lerobot_equicontact.envs.validation.checkpoint_source`). A missing folder, an
+        (:func:`lerobot_equicontact.reference.checkpoints.checkpoint_source`). A missing folder, an
         uncached repo offline, an unknown repo or a folder without ``model.safetensors`` raise
         :class:`~lerobot_equicontact.errors.UserError` naming ``field`` (the caller's argument or
         flag, e.g. ``"reference (--env.reference)"``). Keyword arguments ``num_samples`` /
         ``num_steps`` / ``postprocess`` go to the provider, the rest to
         :meth:`DiffEDFModel.from_pretrained` (``revision``, ``cache_dir``, ``force_download``...).
         """
-        from lerobot_equicontact.envs.validation import CheckpointNotFoundError, checkpoint_source
+        from lerobot_equicontact.reference.checkpoints import CheckpointNotFoundError, checkpoint_source
         from lerobot_equicontact.errors import UserError
 
         provider_kw = {k: kwargs.pop(k) for k in ("num_samples", "num_steps", "postprocess") if k in kwargs}
