@@ -28,18 +28,22 @@ import numpy as np
 
 from .. import geometry as geo
 from . import scene as sc
-
-#: Finger slide-joint positions (m, per finger, positive = opening): inner faces at
-#: ``+-(PEG_SIDE / 2 + q)``; the peg is touched at ``q = 0``.
-FINGER_OPEN = 0.02
-FINGER_CLOSED = -0.006  # the target when closed: squeezes a held peg (stops at q ~ 0)
-FINGER_RANGE = (-0.0115, 0.021)
-FINGER_KP = 2000.0  # N/m
-GRIP_FORCE = 12.0  # N, actuator force limit per finger
-FINGER_DAMPING = 20.0  # N s/m (about critical for the 0.05 kg finger with FINGER_KP)
-FINGER_FRICTION = "1 0.005 0.0001"
-FINGER_HALF = (0.01, 0.008, 0.025)
-FINGER_Z = 0.085  # centre of the finger boxes along the tool z
+# the pick scene's MJCF (fingers, actuators, free peg) is built by envs.scene; its constants, re-exported:
+from .scene import (
+    FINGER_CLOSED,
+    FINGER_DAMPING,
+    FINGER_FRICTION,
+    FINGER_HALF,
+    FINGER_KP,
+    FINGER_OPEN,
+    FINGER_RANGE,
+    FINGER_Z,
+    GRIP_FORCE,
+    finger_bodies,
+    finger_default_class,
+    free_peg_body,
+    gripper_actuators,
+)
 
 #: Peg spot on the board (hole frame): distance from the hole centre and yaw.
 PEG_RADIUS_RANGE = (0.04, 0.065)
@@ -52,45 +56,6 @@ PICK_START_HEIGHT_RANGE = (0.10, 0.13)
 #: Success: the peg's tip this far above the board surface, held between both fingers.
 LIFT_HEIGHT = 0.05
 SUCCESS_HOLD_S = 0.2
-
-
-def finger_bodies() -> str:
-    """Two finger bodies with slide joints (children of the ``tool`` body)."""
-    fy = sc.PEG_SIDE / 2 + FINGER_HALF[1]
-    lo, hi = FINGER_RANGE
-    out = []
-    for name, sign in (("left", 1.0), ("right", -1.0)):
-        out.append(
-            f'<body name="finger_{name}_body" pos="0 {sign * fy:.6g} {FINGER_Z:.6g}">'
-            f'<joint name="finger_{name}" type="slide" axis="0 {sign:g} 0" range="{lo:g} {hi:g}" damping="{FINGER_DAMPING:g}" armature="0.01"/>'
-            f'<geom name="finger_{name}" class="finger" type="box" size="{sc._f(*FINGER_HALF)}" mass="0.05"/>'
-            "</body>"
-        )
-    return "\n        ".join(out)
-
-
-def finger_default_class() -> str:
-    return (
-        f'<default class="finger"><geom contype="1" conaffinity="1" condim="4" friction="{FINGER_FRICTION}" '
-        f'solref="{sc.CONTACT_SOLREF}" solimp="{sc.CONTACT_SOLIMP}" rgba="0.12 0.12 0.12 1"/></default>'
-    )
-
-
-def free_peg_body(peg_shape: str) -> str:
-    """The free peg; its body frame is the grasp frame (origin at the tip, ``z`` top -> tip)."""
-    return (
-        '<body name="peg" pos="0.6 0.2 0.1" quat="0 1 0 0"><freejoint name="peg_free"/>'
-        + sc.peg_geom(peg_shape, -sc.PEG_LENGTH / 2)
-        + '<site name="peg_grasp" pos="0 0 0" size="0.003" rgba="0 0 1 1" group="4"/></body>'
-    )
-
-
-def gripper_actuators() -> str:
-    return "".join(
-        f'<position name="finger_{n}_act" joint="finger_{n}" kp="{FINGER_KP:g}" ctrlrange="{FINGER_CLOSED:g} {FINGER_OPEN:g}" '
-        f'forcerange="{-GRIP_FORCE:g} {GRIP_FORCE:g}"/>'
-        for n in ("left", "right")
-    )
 
 
 def gripper_target(cmd: float) -> float:

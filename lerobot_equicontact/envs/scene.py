@@ -24,31 +24,31 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import geometry as geo
+from ..datasets.schema import EXTERNAL_CAMERAS, WRIST_CAMERAS
+from ..reference.platform import (
+    BOARD_HALF,
+    BOARD_THICKNESS,
+    CHAMFER,
+    HOLE_DEPTH,
+    PEG_DENSITY,
+    PEG_LENGTH,
+    PEG_SIDE,
+    PEG_TOP,
+    TAPE_INNER_HALF,
+    TAPE_WIDTH,
+    TOOL_TCP_OFFSET,
+)
 
 PHYSICS_DT = 1.0 / 600.0
 
-# --- tool (metres, kilograms) ---------------------------------------------------------------
-PEG_SIDE = 0.025  # square side / round diameter
-PEG_LENGTH = 0.09
-PEG_TOP = 0.07  # z of the peg's top face in the flange frame (held between the fingers)
-TOOL_TCP_OFFSET = PEG_TOP + PEG_LENGTH  # flange -> peg tip along z (0.16 m)
-PEG_DENSITY = 2700.0  # aluminium
-
-# --- board --------------------------------------------------------------------------------
-HOLE_DEPTH = 0.03
-BOARD_THICKNESS = 0.04
-BOARD_HALF = 0.09
-CHAMFER = 0.002
-TAPE_INNER_HALF = 0.045
-TAPE_WIDTH = 0.012
+# The tool's and the board's dimensions (PEG_SIDE, HOLE_DEPTH, BOARD_HALF, ...) are
+# reference.platform's, imported above.
 
 CONTACT_SOLREF = "0.005 1"
 CONTACT_SOLIMP = "0.95 0.99 0.001"
 CONTACT_FRICTION = "0.5 0.005 0.0001"
 
-WRIST_CAMERAS = ("wrist_left", "wrist_right")
-EXTERNAL_CAMERAS = ("external_left", "external_right")
-RENDER_CAMERA = "overview"
+RENDER_CAMERA = "overview"  # the cameras of observations: WRIST_CAMERAS, EXTERNAL_CAMERAS (datasets.schema)
 
 # Franka Panda joint limits (rad) and torque limits (N m), from Franka's datasheet.
 PANDA_Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
@@ -171,11 +171,64 @@ def peg_geom(peg_shape: str, zc: float) -> str:
     raise ValueError(f"peg_shape: expected 'square' or 'round', got {peg_shape!r}.")
 
 
+# --- pick variant (``task="pick"``, run by envs.pick): two parallel fingers and a free peg ----------
+#: Finger slide-joint positions (m, per finger, positive = opening): inner faces at
+#: ``+-(PEG_SIDE / 2 + q)``; the peg is touched at ``q = 0``.
+FINGER_OPEN = 0.02
+FINGER_CLOSED = -0.006  # the target when closed: squeezes a held peg (stops at q ~ 0)
+FINGER_RANGE = (-0.0115, 0.021)
+FINGER_KP = 2000.0  # N/m
+GRIP_FORCE = 12.0  # N, actuator force limit per finger
+FINGER_DAMPING = 20.0  # N s/m (about critical for the 0.05 kg finger with FINGER_KP)
+FINGER_FRICTION = "1 0.005 0.0001"
+FINGER_HALF = (0.01, 0.008, 0.025)
+FINGER_Z = 0.085  # centre of the finger boxes along the tool z
+
+
+def finger_bodies() -> str:
+    """Two finger bodies with slide joints (children of the ``tool`` body)."""
+    fy = PEG_SIDE / 2 + FINGER_HALF[1]
+    lo, hi = FINGER_RANGE
+    out = []
+    for name, sign in (("left", 1.0), ("right", -1.0)):
+        out.append(
+            f'<body name="finger_{name}_body" pos="0 {sign * fy:.6g} {FINGER_Z:.6g}">'
+            f'<joint name="finger_{name}" type="slide" axis="0 {sign:g} 0" range="{lo:g} {hi:g}" damping="{FINGER_DAMPING:g}" armature="0.01"/>'
+            f'<geom name="finger_{name}" class="finger" type="box" size="{_f(*FINGER_HALF)}" mass="0.05"/>'
+            "</body>"
+        )
+    return "\n        ".join(out)
+
+
+def finger_default_class() -> str:
+    return (
+        f'<default class="finger"><geom contype="1" conaffinity="1" condim="4" friction="{FINGER_FRICTION}" '
+        f'solref="{CONTACT_SOLREF}" solimp="{CONTACT_SOLIMP}" rgba="0.12 0.12 0.12 1"/></default>'
+    )
+
+
+def free_peg_body(peg_shape: str) -> str:
+    """The free peg; its body frame is the grasp frame (origin at the tip, ``z`` top -> tip)."""
+    return (
+        '<body name="peg" pos="0.6 0.2 0.1" quat="0 1 0 0"><freejoint name="peg_free"/>'
+        + peg_geom(peg_shape, -PEG_LENGTH / 2)
+        + '<site name="peg_grasp" pos="0 0 0" size="0.003" rgba="0 0 1 1" group="4"/></body>'
+    )
+
+
+def gripper_actuators() -> str:
+    return "".join(
+        f'<position name="finger_{n}_act" joint="finger_{n}" kp="{FINGER_KP:g}" ctrlrange="{FINGER_CLOSED:g} {FINGER_OPEN:g}" '
+        f'forcerange="{-GRIP_FORCE:g} {GRIP_FORCE:g}"/>'
+        for n in ("left", "right")
+    )
+
+
 def tool_body(peg_shape: str, task: str = "insert") -> str:
     """Gripper + rigidly held peg + wrist cameras + F/T site. Child of the flange (or link 7).
 
     ``task="pick"``: no peg in the hand; the fingers are position-actuated slide joints
-    (:func:`lerobot_equicontact.envs.pick.finger_bodies`) and the peg is a free body in the world.
+    (:func:`finger_bodies`) and the peg is a free body in the world.
     """
     s = PEG_SIDE / 2
     zc = PEG_TOP + PEG_LENGTH / 2
@@ -191,8 +244,6 @@ def tool_body(peg_shape: str, task: str = "insert") -> str:
         )
     fy = s + 0.008
     if task == "pick":
-        from .pick import finger_bodies
-
         fingers, peg = finger_bodies(), ""
     else:
         fingers = (
@@ -308,8 +359,6 @@ def build_mjcf(spec: SceneSpec) -> str:
         ) + "</actuator>"
     free_peg = finger_default = ""
     if spec.task == "pick":
-        from .pick import finger_default_class, free_peg_body, gripper_actuators
-
         free_peg, finger_default = free_peg_body(spec.peg_shape), finger_default_class()
         actuators = (actuators or "<actuator></actuator>").replace("</actuator>", gripper_actuators() + "</actuator>")
     distractors = distractor_bodies(spec.n_distractors) if spec.distractors else ""

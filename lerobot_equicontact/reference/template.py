@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lerobot_equicontact import geometry as geo
-from lerobot_equicontact.envs import scene as _sim  # light: constants of the simulator's MJCF
+from lerobot_equicontact.reference import platform as _board  # the simulator's peg and board
 
 BOARD_GRAY = (0.78, 0.78, 0.78)
 TAPE_BLUE = (0.10, 0.30, 0.85)
@@ -28,17 +28,17 @@ WALL_GRAY = (0.55, 0.55, 0.55)
 
 @dataclass(frozen=True)
 class PlatformGeometry:
-    """Dimensions in metres; defaults are the simulator's board (:mod:`lerobot_equicontact.envs.scene`:
+    """Dimensions in metres; defaults are the simulator's board (:mod:`lerobot_equicontact.reference.platform`:
     180x180x40 mm, a 26 mm square hole 30 mm deep, for the default 1 mm clearance; the 2 mm chamfer
     is ignored). The EquiContact/robosuite hole would be ``PlatformGeometry(0.15, 0.03, 0.03, 0.03)``.
     """
 
-    board_size: float = 2 * _sim.BOARD_HALF
-    thickness: float = _sim.BOARD_THICKNESS
-    hole_size: float = _sim.PEG_SIDE + 0.001
-    hole_depth: float = _sim.HOLE_DEPTH
-    tape_gap: float = _sim.TAPE_INNER_HALF - (_sim.PEG_SIDE + 0.001) / 2  # hole edge -> inner tape edge
-    tape_width: float = _sim.TAPE_WIDTH
+    board_size: float = 2 * _board.BOARD_HALF
+    thickness: float = _board.BOARD_THICKNESS
+    hole_size: float = _board.PEG_SIDE + 0.001
+    hole_depth: float = _board.HOLE_DEPTH
+    tape_gap: float = _board.TAPE_INNER_HALF - (_board.PEG_SIDE + 0.001) / 2  # hole edge -> inner tape edge
+    tape_width: float = _board.TAPE_WIDTH
 
     def __post_init__(self) -> None:
         if not 0 < self.hole_size < self.board_size:
