@@ -13,7 +13,7 @@ Diff-EDF is reported with the paper's post-processing (drop 2 lowest/highest ene
 16) and with this package's default (average the 6 lowest energies). Plus the CPU training time and the inference time per estimate (and its ratio to the baseline,
 measured in the same run). Clouds come from the MuJoCo env's two external depth cameras.
 
-    MUJOCO_GL=egl HF_HUB_OFFLINE=1 .venv/bin/python benchmarks/reference_accuracy.py \
+    MUJOCO_GL=egl HF_HUB_OFFLINE=1 .venv/bin/python perf/reference_accuracy.py \
         [--checkpoint DIR | --train-steps 600 --train-scenes 20] [--held-out 10] [--threads 1]
 """
 

@@ -1,6 +1,6 @@
 """Success rate of the scripted expert per preset and variant.
 
-    MUJOCO_GL=egl python benchmarks/expert_success.py --variant floating --episodes 40 --presets flat_in_dist
+    MUJOCO_GL=egl python perf/expert_success.py --variant floating --episodes 40 --presets flat_in_dist
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Open-loop fit of a trained G-CompACT on its own EE-frame training data.
 
-    python benchmarks/open_loop_fit.py --checkpoint <.../pretrained_model> --root <EE dataset root> \
+    python perf/open_loop_fit.py --checkpoint <.../pretrained_model> --root <EE dataset root> \
         [--repo-id local/pih_ee] [--every 7]
 
 For every ``--every``-th frame: the first action the policy predicts (pre-processor ->

@@ -1,6 +1,6 @@
 """Converter throughput against plain iteration of the same dataset with ``LeRobotDataset``.
 
-    HF_HUB_OFFLINE=1 python benchmarks/convert_speed.py [--episodes 6] [--frames 150] [--image-size 64]
+    HF_HUB_OFFLINE=1 python perf/convert_speed.py [--episodes 6] [--frames 150] [--image-size 64]
 
 Writes a synthetic world-frame dataset (two wrist cameras, videos) into a temporary directory,
 then times in the same run:

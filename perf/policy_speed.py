@@ -1,6 +1,6 @@
 """Training-step time and closed-loop latency of G-CompACT against LeRobot's ACT, same shapes, same run.
 
-    python benchmarks/policy_speed.py [--train-steps 5] [--infer-steps 30] [--threads 2]
+    python perf/policy_speed.py [--train-steps 5] [--infer-steps 30] [--threads 2]
 
 Shapes (the issue's): two 128x128 cameras, 12-d state, 12-d action, chunk 60, training batch 8,
 ACT's default transformer (dim 512, 4+1 layers, CVAE), ResNet-18 trunk (random init: no download).

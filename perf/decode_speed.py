@@ -1,6 +1,6 @@
 """Video decoding on the training data loader: torchcodec (FFmpeg's shared libraries) vs pyav.
 
-    HF_HUB_OFFLINE=1 python benchmarks/decode_speed.py [--episodes 4] [--frames 150] [--image-size 64] [--samples 300]
+    HF_HUB_OFFLINE=1 python perf/decode_speed.py [--episodes 4] [--frames 150] [--image-size 64] [--samples 300]
 
 Writes a synthetic world-frame dataset (two wrist cameras, AV1 videos as LeRobot encodes them)
 into a temporary directory, then in the same run and for each backend opens it with

@@ -2,7 +2,7 @@
 pixels, arm and floating variants, against bare ``mujoco.mj_step`` of the same model in the
 same run (20 physics steps = one env step of simulated time).
 
-    MUJOCO_GL=egl python benchmarks/env_speed.py --steps 90
+    MUJOCO_GL=egl python perf/env_speed.py --steps 90
 
 Columns: env steps/s, real-time factor (steps/s / 30), bare physics real-time factor, and the
 ratio bare / env (how much the control stack, sensing and rendering cost on top of physics).

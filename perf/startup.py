@@ -1,6 +1,6 @@
 """Start-up cost: what each command pays before it does its work, and what the plugin adds to LeRobot's CLIs.
 
-    HF_HUB_OFFLINE=1 MUJOCO_GL=egl python benchmarks/startup.py [--repeats 3]
+    HF_HUB_OFFLINE=1 MUJOCO_GL=egl python perf/startup.py [--repeats 3]
 
 Every command runs in a fresh subprocess of this interpreter; each number is the median wall time
 of ``--repeats`` runs. Three tables:

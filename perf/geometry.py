@@ -1,6 +1,6 @@
 """Throughput of the batched geometry core against a per-pose pinocchio/scipy baseline.
 
-    python benchmarks/geometry.py [--sizes 1 1000 1000000] [--repeat 3]
+    python perf/geometry.py [--sizes 1 1000 1000000] [--repeat 3]
 
 For every batch size it times ``gcev``, ``se3_exp`` and ``se3_log`` in numpy and torch (CPU),
 and the same work done pose by pose with pinocchio (``exp6``/``log6``) and numpy/scipy (GCEV),

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The pick variant on the small budget: 30 scripted pick demos -> convert -> 1000 steps -> 20 eval episodes
 set -e
-: "${1:?usage: benchmarks/pick_small.sh WORK_DIR}"
+: "${1:?usage: perf/pick_small.sh WORK_DIR}"
 mkdir -p "$1"
 export HF_HUB_OFFLINE=1 MUJOCO_GL=egl OMP_NUM_THREADS=2
 V="$(cd "$(dirname "$0")/.." && pwd)/.venv/bin"
