@@ -175,3 +175,20 @@ def test_collect_convert_and_train_edf_run_without_policy_code(tmp_path):
         assert out.returncode == 0, (name, out.stderr[-3000:])
         assert "POLICIES=False" in out.stdout, (name, out.stdout[-2000:])
     assert (ee / "meta" / "info.json").exists() and (edf / "config.json").exists()
+
+
+def test_user_errors_that_need_no_data_load_neither_torch_nor_lerobot(tmp_path):
+    (tmp_path / "exists").mkdir()
+    cases = (
+        ["convert", "--repo-id", "local/x", "--root", str(tmp_path / "missing"), "--output-repo-id", "local/y"],
+        ["collect", "--output-repo-id", "local/x", "--root", str(tmp_path / "exists"), "--episodes", "1"],
+        ["collect", "--output-repo-id", "local/x", "--root", str(tmp_path / "new"), "--episodes", "0"],
+        ["train-edf", "--output-dir", str(tmp_path / "edf"), "--init", str(tmp_path / "no_edf")],
+    )
+    for argv in cases:
+        heavy, out = _heavy_after(
+            "from lerobot_equicontact.cli.main import main\n"
+            "try:\n    rc = main(sys.argv[1:])\nexcept SystemExit as e:\n    rc = e.code\n"
+            "assert rc == 2, rc", *argv)
+        assert heavy == [], (argv, heavy)
+        assert "error:" in out.stderr and "Traceback" not in out.stderr, (argv, out.stderr)

@@ -370,9 +370,9 @@ def convert_dataset(
 def source_and_output_roots(repo_id: str, root: str | Path | None, output_repo_id: str,
                             output_root: str | Path | None) -> tuple[Path, Path]:
     """``(source root, output root)``, checked before anything is read or written: a given ``root``
-    must hold ``meta/info.json``; the output must not exist and must lie outside the source."""
-    from lerobot.utils.constants import HF_LEROBOT_HOME
-
+    must hold ``meta/info.json``; the output must not exist and must lie outside the source.
+    LeRobot (and torch with it) is imported only to resolve a root that was not given, so a bad
+    ``--root`` is answered at once."""
     if root is not None:
         p = Path(root)
         if not p.exists():
@@ -385,6 +385,8 @@ def source_and_output_roots(repo_id: str, root: str | Path | None, output_repo_i
                 f"--root {root}: does not hold meta/info.json, so it is not a LeRobot dataset root; pass the directory "
                 "that holds meta/info.json."
             )
+    if root is None or output_root is None:
+        from lerobot.utils.constants import HF_LEROBOT_HOME
     src_root = Path(root) if root is not None else HF_LEROBOT_HOME / repo_id
     out_root = Path(output_root) if output_root is not None else HF_LEROBOT_HOME / output_repo_id
     flag = "--output-root" if output_root is not None else f"--output-repo-id {output_repo_id} (output root {out_root})"
