@@ -19,9 +19,9 @@ import shutil
 import time
 from pathlib import Path
 
+from ..benchmark.stages import bin_path as _bin, read_success as _read_success, run as _run
 from ..datasets.completeness import has_episodes
 from ._args import nonnegative_float, positive_int
-from ._pipeline import _bin, _read_success, _run
 
 DEFAULT_SCENARIOS = ("flat_in_dist", "flat_ood", "tilted_30", "x90")
 

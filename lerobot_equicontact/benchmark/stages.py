@@ -1,5 +1,9 @@
-"""Shared helpers of the pipeline commands (``demo``, ``benchmark``): run LeRobot's CLIs as
-subprocesses (the exact command printed first) and read what ``lerobot-eval`` writes."""
+"""Pipeline stages as subprocesses: LeRobot's CLIs run with the exact command printed first, and
+what ``lerobot-eval`` writes (``eval_info.json``) read back.
+
+Used by the benchmark runner (:mod:`.runner`) and by ``lerobot-equicontact demo``. Standard library
+only: importing this module stays cheap.
+"""
 
 from __future__ import annotations
 
@@ -12,31 +16,31 @@ import time
 from pathlib import Path
 
 
-def _bin(name: str) -> str:
+def bin_path(name: str) -> str:
     """The console script installed next to this interpreter (works without an activated venv)."""
     candidate = Path(sys.executable).with_name(name)
     return str(candidate) if candidate.exists() else name
 
 
-def _format(cmd: list[str]) -> str:
+def format_command(cmd: list[str]) -> str:
     return " ".join(shlex.quote(c) for c in cmd)
 
 
-def _run(cmd: list[str], log: Path | None = None, stage: str = "demo", extra_env: dict | None = None) -> float:
+def run(cmd: list[str], log: Path | None = None, stage: str = "demo", extra_env: dict | None = None) -> float:
     """Run ``cmd`` (printed first); raise ``SystemExit`` naming the stage if it fails. Returns seconds.
 
     ``log``: append the command and its output there instead of the terminal.
     """
-    return _run_timed(cmd, log=log, stage=stage, extra_env=extra_env)[0]
+    return run_timed(cmd, log=log, stage=stage, extra_env=extra_env)[0]
 
 
-def _run_timed(cmd: list[str], log: Path | None = None, stage: str = "demo", extra_env: dict | None = None) -> tuple[float, float]:
-    """:func:`_run` returning ``(wall seconds, CPU seconds of the child process tree)``.
+def run_timed(cmd: list[str], log: Path | None = None, stage: str = "demo", extra_env: dict | None = None) -> tuple[float, float]:
+    """:func:`run` returning ``(wall seconds, CPU seconds of the child process tree)``.
 
     The CPU time comes from ``os.wait4`` on the child (user + system of it and its waited-for
     descendants), so stages running in parallel threads are timed separately.
     """
-    print("\n$ " + _format(cmd), flush=True)
+    print("\n$ " + format_command(cmd), flush=True)
     env = {**os.environ, "HF_HUB_OFFLINE": os.environ.get("HF_HUB_OFFLINE", "1"),
            "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "WANDB_MODE": "disabled", **(extra_env or {})}
     t = time.perf_counter()
@@ -44,7 +48,7 @@ def _run_timed(cmd: list[str], log: Path | None = None, stage: str = "demo", ext
     if log is not None:
         log.parent.mkdir(parents=True, exist_ok=True)
         f = open(log, "a")
-        f.write("$ " + _format(cmd) + "\n")
+        f.write("$ " + format_command(cmd) + "\n")
         f.flush()
     try:
         proc = subprocess.Popen(cmd, env=env, stdout=f, stderr=subprocess.STDOUT if f is not None else None)
@@ -61,7 +65,7 @@ def _run_timed(cmd: list[str], log: Path | None = None, stage: str = "demo", ext
     return dt, usage.ru_utime + usage.ru_stime
 
 
-def _read_success(eval_dir: Path) -> tuple[int, int]:
+def read_success(eval_dir: Path) -> tuple[int, int]:
     """(successes, episodes) from the ``eval_info.json`` that ``lerobot-eval`` writes."""
     info = json.loads((eval_dir / "eval_info.json").read_text())
     successes = [bool(s) for task in info.get("per_task", []) for s in task["metrics"]["successes"]]
@@ -72,7 +76,7 @@ def _read_success(eval_dir: Path) -> tuple[int, int]:
     return round(float(overall["pc_success"]) * n / 100.0), n
 
 
-def _read_episodes(eval_dir: Path) -> list[dict]:
+def read_episodes(eval_dir: Path) -> list[dict]:
     """Per-episode rows ``{episode, seed, success, sum_reward}`` from ``eval_info.json``.
 
     LeRobot 0.6.1 writes ``per_task[i].metrics.successes`` (one bool per episode, in rollout

@@ -1,0 +1,158 @@
+"""The benchmark's protocol: budgets, model sizes, methods, evaluated rows and noise constants.
+
+Plain tables (frozen dataclasses, tuples, dicts), no argparse and no heavy imports: the command
+(``lerobot-equicontact benchmark``, ``lerobot_equicontact/cli/benchmark.py``) parses its flags
+against them and :mod:`lerobot_equicontact.benchmark.runner` executes them. The paper's section
+"Peg-in-Hole Benchmark Results"; docs/results.md states the measured numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..errors import UserError
+
+#: Per-axis uniform reference noise whose RMS (a / sqrt(3)) is the middle of the paper's Diff-EDF
+#: RMSE range (Table "RMSE of Diff-EDF": 6-14 mm, 4-16 deg): a = 17.3 mm -> RMS 10 mm; 17.3 deg -> 10 deg.
+DIFFEDF_LIKE_POSITION_NOISE = 0.0173
+DIFFEDF_LIKE_ROTATION_NOISE_DEG = 17.3
+
+
+@dataclass(frozen=True)
+class Budget:
+    episodes: int
+    train_steps: int
+    batch_size: int
+    eval_episodes: int
+    image_size: int
+    variant: str
+    model: dict
+    episode_length: int | None = None  # None: the env's default (300 steps = 10 s)
+    force_episodes: int = 3
+    eval_batch_size: int = 2
+    #: G-CompACT's training-time reference-noise augmentation (the paper's +-20 mm, +-8 deg). Off in
+    #: the CPU budgets: with wrist cameras trained from scratch for ~1000 steps the policy cannot
+    #: localize the hole from vision, and with the noise on it scores 0 everywhere (docs/policy.md).
+    reference_noise: bool = True
+    #: Diff-EDF training (``train-edf``) for the full-pipeline rows. 100 scenes / 3000 steps (5 min on
+    #: the CPU): with 20 scenes / 1500 steps the estimator overfit its scenes (0.2 mm on them, 4-8 mm
+    #: on new ones) and the rows scored 8/20 and 12/20 instead of 17/20 (docs/results.md).
+    edf_steps: int = 3000
+    edf_scenes: int = 100
+    note: str = ""
+
+
+SMALL_MODEL = {"dim_model": 128, "dim_feedforward": 512, "n_encoder_layers": 2, "n_decoder_layers": 1,
+               "n_vae_encoder_layers": 2, "chunk_size": 30, "optimizer_lr": 3e-4, "optimizer_lr_backbone": 3e-5}
+PAPER_MODEL = {"dim_model": 512, "dim_feedforward": 3200, "n_encoder_layers": 4, "n_decoder_layers": 1,
+               "n_vae_encoder_layers": 4, "chunk_size": 60, "optimizer_lr": 1e-5, "optimizer_lr_backbone": 1e-5}
+TINY_MODEL = {"dim_model": 32, "dim_feedforward": 64, "n_encoder_layers": 1, "n_decoder_layers": 1,
+              "n_vae_encoder_layers": 1, "chunk_size": 5, "optimizer_lr": 1e-4, "optimizer_lr_backbone": 1e-5}
+
+BUDGETS: dict[str, Budget] = {
+    "tiny": Budget(2, 2, 2, 1, 32, "floating", TINY_MODEL, episode_length=15, force_episodes=1, eval_batch_size=1,
+                   reference_noise=False, edf_steps=2, edf_scenes=2, note="smoke test only: the numbers mean nothing"),
+    "small": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
+                    reference_noise=False, note="the default: 44 min on a free 2-core CPU (--jobs 2), docs/results.md"),
+    "full": Budget(100, 30000, 16, 20, 128, "arm", PAPER_MODEL, force_episodes=5, eval_batch_size=10,
+                   note="for a GPU machine (--device cuda): the 7-DoF arm, paper-size transformer"),
+}
+DEFAULT_BUDGET = "small"
+
+
+@dataclass(frozen=True)
+class Method:
+    """A trained policy: which dataset view, which LeRobot policy type."""
+
+    key: str
+    policy_type: str
+    view: str  # "ee" | "world_pose" | "world_pose_wrench"
+
+
+METHODS = {
+    "act": Method("act", "act", "world_pose"),
+    "compact": Method("compact", "act", "world_pose_wrench"),
+    "equicontact": Method("equicontact", "gcompact", "ee"),
+}
+
+
+@dataclass(frozen=True)
+class Row:
+    """One evaluated row: a method's checkpoint executed on a scenario with env flags."""
+
+    key: str  # e.g. "act_wo_gac"
+    name: str
+    method: str
+    observation: str
+    action: str
+    scenario: str
+    env_flags: tuple[str, ...]
+    table: str  # "benchmark" | "extreme"
+    paper: str = ""
+
+    @property
+    def id(self) -> str:
+        return f"{self.key}:{self.scenario}"
+
+
+SCENARIO_NAMES = {"flat_in_dist": "Flat platform (In-Dist.)", "flat_ood": "Flat platform (OOD)",
+                  "tilted_30": "Tilted platform (30 deg, OOD)", "y45": "45 deg in y", "x90": "90 deg in x",
+                  "x135": "135 deg in x"}
+
+_NOISY = ("--env.policy_frame=ee", "--env.reference=noisy",
+          f"--env.reference_position_noise={DIFFEDF_LIKE_POSITION_NOISE}",
+          f"--env.reference_rotation_noise_deg={DIFFEDF_LIKE_ROTATION_NOISE_DEG}")
+_GT = ("--env.policy_frame=ee", "--env.reference=ground_truth")
+_REGISTRATION = ("--env.policy_frame=ee", "--env.reference=registration")
+#: The Diff-EDF rows get ``--env.reference=diffedf:<checkpoint of the train-edf stage>`` at run time.
+_DIFFEDF = ("--env.policy_frame=ee",)
+_EQ_OBS, _EQ_ACT = "[GCEV, FT]", "[Relative Pose, Gains]"
+
+ROWS: tuple[Row, ...] = (
+    Row("act_wo_gac", "ACT w/o GAC", "act", "[World Pose]", "[World Pose]", "flat_in_dist",
+        ("--env.controller=stiff", "--env.action_type=pose"), "benchmark", "1 / 5"),
+    Row("act_w_gac", "ACT w/ GAC", "act", "[World Pose]", "[World Pose]", "flat_in_dist",
+        ("--env.controller=gac", "--env.action_type=pose"), "benchmark", "18 / 20"),
+    Row("compact", "CompACT", "compact", "[World Pose, FT]", "[World Pose, Gains]", "flat_in_dist",
+        ("--env.policy_frame=world_wrench",), "benchmark", "19 / 20"),
+    Row("compact", "CompACT", "compact", "[World Pose, FT]", "[World Pose, Gains]", "flat_ood",
+        ("--env.policy_frame=world_wrench",), "benchmark", "0 / 10"),
+    Row("equicontact_noisy", "EquiContact (reference: ground truth + Diff-EDF-like noise)", "equicontact", _EQ_OBS, _EQ_ACT,
+        "flat_ood", _NOISY, "benchmark", "20 / 20 (Diff-EDF)"),
+    Row("equicontact_noisy", "EquiContact (reference: ground truth + Diff-EDF-like noise)", "equicontact", _EQ_OBS, _EQ_ACT,
+        "tilted_30", _NOISY, "benchmark", "19 / 20 (Diff-EDF)"),
+    Row("equicontact_gt", "EquiContact (reference: exact ground truth)", "equicontact", _EQ_OBS, _EQ_ACT,
+        "flat_ood", _GT, "benchmark", "-"),
+    Row("equicontact_gt", "EquiContact (reference: exact ground truth)", "equicontact", _EQ_OBS, _EQ_ACT,
+        "tilted_30", _GT, "benchmark", "-"),
+    Row("equicontact_registration", "EquiContact (reference: point-cloud registration)", "equicontact", _EQ_OBS, _EQ_ACT,
+        "tilted_30", _REGISTRATION, "benchmark", "-"),
+    Row("equicontact_diffedf", "EquiContact (reference: Diff-EDF, full pipeline)", "equicontact", _EQ_OBS, _EQ_ACT,
+        "flat_ood", _DIFFEDF, "benchmark", "20 / 20"),
+    Row("equicontact_diffedf", "EquiContact (reference: Diff-EDF, full pipeline)", "equicontact", _EQ_OBS, _EQ_ACT,
+        "tilted_30", _DIFFEDF, "benchmark", "19 / 20"),
+    Row("equicontact_gt", "EquiContact (ground truth)", "equicontact", _EQ_OBS, _EQ_ACT, "y45", _GT, "extreme", "10 / 10"),
+    Row("equicontact_gt", "EquiContact (ground truth)", "equicontact", _EQ_OBS, _EQ_ACT, "x90", _GT, "extreme", "9 / 10"),
+    Row("equicontact_gt", "EquiContact (ground truth)", "equicontact", _EQ_OBS, _EQ_ACT, "x135", _GT, "extreme", "10 / 10"),
+)
+
+#: The rows whose reference frames come from the Diff-EDF checkpoint that ``train-edf`` trains in the run.
+DIFFEDF_ROW = "equicontact_diffedf"
+
+#: Force-profile rollouts (paper Fig. force-profile comparison): row key -> env flags, on flat_in_dist.
+FORCE_ROWS = {
+    "act_w_gac": ("ACT w/ GAC", "act", {"controller": "gac", "action_type": "pose"}),
+    "compact": ("CompACT", "compact", {"policy_frame": "world_wrench"}),
+    "equicontact_gt": ("EquiContact", "equicontact", {"policy_frame": "ee", "reference": "ground_truth"}),
+}
+
+
+def select_rows(ids: list[str] | None) -> list[Row]:
+    """The rows named ``key:scenario`` (all rows when ``ids`` is None); unknown ids are an error."""
+    if not ids:
+        return list(ROWS)
+    known = {r.id: r for r in ROWS}
+    unknown = [i for i in ids if i not in known]
+    if unknown:
+        raise UserError(f"benchmark: --rows: unknown row(s) {unknown}; choose from {sorted(known)}.")
+    return [known[i] for i in ids]

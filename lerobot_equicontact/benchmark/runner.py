@@ -1,0 +1,294 @@
+"""The benchmark's stages, scheduled and executed: the protocol of :mod:`.protocol`, run.
+
+1. ``collect`` scripted-expert demonstrations on the fixed flat platform only (start poses
+   randomized): ONE world-frame dataset feeds every method;
+2. dataset views: ``convert --target ee`` (EquiContact), ``--target world_pose`` (ACT: world pose in,
+   world pose out) and ``--target world_pose_wrench`` (CompACT: world pose + F/T in, world pose +
+   gains out);
+3. ``lerobot-train`` each policy with the same steps, batch, seed and transformer sizes: LeRobot's
+   own ``act`` for the baselines, ``gcompact`` for EquiContact;
+4. ``lerobot-eval`` every row with the same evaluation seeds (episode ``i`` of every row uses env
+   seed ``eval_seed + i``); the Diff-EDF rows first train their estimator with ``train-edf``;
+5. force profiles: a few in-process rollouts per method (:mod:`.force_profile`);
+6. the report (:mod:`.report`).
+
+Every stage but the view conversions and the force profiles is a subprocess running the printed
+command (:mod:`.stages`). Stages whose outputs exist are skipped (an interrupted run resumes);
+``force=True`` redoes them. Heavy modules (torch, lerobot) are imported inside the stages only.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .stages import bin_path, format_command, read_episodes, run_timed
+from .protocol import BUDGETS, DEFAULT_BUDGET, DIFFEDF_ROW, FORCE_ROWS, METHODS, Budget, Method, Row, select_rows
+
+#: Where data, checkpoints, evaluation outputs, logs and ``timings.json`` go (``--output-dir``).
+DEFAULT_OUTPUT_DIR = Path("outputs/benchmark")
+#: Where the generated paper outputs go (``--results-dir``): ``per_episode.csv``,
+#: ``force_profile.csv``, ``force_profile.png`` and, unless ``report`` says otherwise, the report.
+#: The repository keeps the published run's outputs there (``results/``, read by docs/results.md).
+DEFAULT_RESULTS_DIR = Path("results")
+#: The markdown report's file name inside the results directory (``--report`` overrides the path).
+REPORT_NAME = "results.md"
+
+
+@dataclass
+class Plan:
+    out: Path
+    budget_name: str
+    budget: Budget
+    episodes: int
+    train_steps: int
+    batch_size: int
+    eval_episodes: int
+    force_episodes: int
+    rows: list[Row]
+    device: str
+    seed: int
+    eval_seed: int
+    log: Path
+    jobs: int = 1
+    timings: dict = field(default_factory=dict)
+    commands: list[list[str]] = field(default_factory=list)  # argv of every stage; the report prints them portably
+
+
+def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_BUDGET, *,
+                  episodes: int | None = None, train_steps: int | None = None, batch_size: int | None = None,
+                  eval_episodes: int | None = None, force_episodes: int | None = None,
+                  rows: list[str] | None = None, results_dir: Path | None = None, report: Path | None = None,
+                  device: str = "cpu", seed: int = 0, eval_seed: int = 1000, jobs: int = 2,
+                  force_profile: bool = True, force: bool = False) -> Path:
+    """Run every stage of the benchmark (resuming from the outputs that exist) and write the report.
+
+    ``None`` overrides take the budget's value; ``rows`` are ``key:scenario`` ids (all rows when
+    None; an unknown id is a :class:`~lerobot_equicontact.errors.UserError`). ``results_dir``
+    defaults to :data:`DEFAULT_RESULTS_DIR`, ``report`` to ``<results_dir>/results.md``. Returns the
+    report's path.
+    """
+    b = BUDGETS[budget]
+    out = Path(output_dir).resolve()
+    results_dir = Path(DEFAULT_RESULTS_DIR if results_dir is None else results_dir).resolve()
+    report = Path(results_dir / REPORT_NAME if report is None else report).resolve()
+    plan = Plan(
+        out=out, budget_name=budget, budget=b,
+        episodes=episodes or b.episodes, train_steps=train_steps or b.train_steps,
+        batch_size=batch_size or b.batch_size, eval_episodes=eval_episodes or b.eval_episodes,
+        force_episodes=b.force_episodes if force_episodes is None else force_episodes,
+        rows=select_rows(rows), device=device, seed=seed, eval_seed=eval_seed,
+        log=out / "logs", jobs=max(1, jobs),
+    )
+    if force:
+        for d in ("data", "train", "eval", "force_profile", "timings.json"):
+            p = out / d
+            shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
+    timings_path = out / "timings.json"
+    plan.timings = json.loads(timings_path.read_text()) if timings_path.exists() else {}
+    t0 = time.perf_counter()
+
+    def save_timings():
+        timings_path.write_text(json.dumps(plan.timings, indent=2))
+
+    methods = sorted({r.method for r in plan.rows})
+    world = collect(plan)
+    save_timings()
+    views = {m: view(plan, world, METHODS[m].view) for m in methods}
+    save_timings()
+    ckpts, eval_dirs = train_and_evaluate(plan, methods, views)
+    plan.commands += [train_cmd(plan, METHODS[m], views[m], plan.out / "train" / m) for m in methods]
+    if any(r.key == DIFFEDF_ROW for r in plan.rows):
+        plan.commands.append(train_edf_cmd(plan))
+    save_timings()
+
+    from .report import EvalResult, write_outputs
+
+    plan.commands += [eval_cmd(plan, r, ckpts[r.method], plan.out / "eval" / f"{r.key}__{r.scenario}") for r in plan.rows]
+    results = [EvalResult(row=r, episodes=read_episodes(d), first_seed=plan.eval_seed) for r, d in zip(plan.rows, eval_dirs)]
+
+    profiles = {}
+    if force_profile and plan.force_episodes > 0:
+        from .force_profile import force_profiles
+
+        wanted = {k: v for k, v in FORCE_ROWS.items() if v[1] in ckpts}
+        t, c = time.perf_counter(), time.process_time()
+        cached = out / "force_profile" / "profiles.json"
+        if not cached.exists():
+            cmd_note = f"in-process rollouts ({plan.force_episodes} per method, seeds {plan.eval_seed}..)"
+            print(f"\nForce profiles: {cmd_note}", flush=True)
+            profiles = force_profiles(
+                {k: (name, ckpts[m], env_overrides) for k, (name, m, env_overrides) in wanted.items()},
+                n_episodes=plan.force_episodes, first_seed=plan.eval_seed, device=plan.device,
+                env_kwargs=env_kwargs(plan),
+            )
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            cached.write_text(json.dumps(profiles))
+            plan.timings["force_profile"] = {"wall_s": round(time.perf_counter() - t, 1),
+                                             "cpu_s": round(time.process_time() - c, 1)}
+            save_timings()
+        profiles = json.loads(cached.read_text())
+
+    text = write_outputs(plan, results, profiles, results_dir, report, total_wall_s=time.perf_counter() - t0)
+    print("\n" + text)
+    print(f"\nReport: {report}\nPer-episode CSV and force profile: {results_dir}")
+    return report
+
+
+# --------------------------------------------------------------------------------------- stages
+
+def train_and_evaluate(plan: Plan, methods: list[str], views: dict[str, Path]) -> tuple[dict[str, Path], list[Path]]:
+    """Train every method and evaluate every row, ``plan.jobs`` subprocesses at a time.
+
+    Trainings are queued first; a row's evaluation starts as soon as its method's checkpoint exists
+    (while the other trainings still run), so no core idles waiting for the slowest training.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=plan.jobs) as pool:
+        trains = {m: pool.submit(train, plan, METHODS[m], views[m]) for m in methods}
+        edf = pool.submit(train_edf, plan) if any(r.key == DIFFEDF_ROW for r in plan.rows) else None
+
+        def evaluate_row(r: Row) -> Path:
+            if r.key == DIFFEDF_ROW:
+                edf.result()
+            return evaluate(plan, r, trains[r.method].result())
+
+        evals = [pool.submit(evaluate_row, r) for r in plan.rows]
+        ckpts = {m: f.result() for m, f in trains.items()}
+        eval_dirs = [f.result() for f in evals]
+    return ckpts, eval_dirs
+
+
+def stage(plan: Plan, name: str, cmd: list[str] | None, fn=None) -> None:
+    """Run a stage (a subprocess ``cmd`` or an in-process ``fn``), timing wall and CPU seconds.
+
+    With ``plan.jobs`` > 1 each subprocess gets one torch/OpenMP thread (one per core).
+    """
+    import resource
+
+    t = time.perf_counter()
+    if cmd is not None:
+        extra = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"} if plan.jobs > 1 else None
+        log = plan.log / (name.replace(" ", "_").replace(":", "_") + ".log")
+        _, cpu = run_timed(cmd, log=log, stage=f"benchmark ({name})", extra_env=extra)
+    else:
+        s0 = resource.getrusage(resource.RUSAGE_SELF)
+        fn()
+        s1 = resource.getrusage(resource.RUSAGE_SELF)
+        cpu = s1.ru_utime + s1.ru_stime - s0.ru_utime - s0.ru_stime
+    plan.timings[name] = {"wall_s": round(time.perf_counter() - t, 1), "cpu_s": round(cpu, 1)}
+    (plan.out / "timings.json").write_text(json.dumps(plan.timings, indent=2))
+
+
+def collect(plan: Plan) -> Path:
+    world = plan.out / "data" / "pih_world"
+    cmd = [bin_path("lerobot-equicontact"), "collect", "--output-repo-id", "local/pih_world", "--root", str(world),
+           "--episodes", str(plan.episodes), "--preset", "flat_in_dist", "--variant", plan.budget.variant,
+           "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed)]
+    plan.commands.append(cmd)
+    if not (world / "meta" / "info.json").exists():
+        shutil.rmtree(world, ignore_errors=True)
+        stage(plan, "collect", cmd)
+    return world
+
+
+def view(plan: Plan, world: Path, target: str) -> Path:
+    dst = plan.out / "data" / f"pih_{target}"
+    cmd = [bin_path("lerobot-equicontact"), "convert", "--repo-id", "local/pih_world", "--root", str(world),
+           "--output-repo-id", f"local/pih_{target}", "--output-root", str(dst), "--target", target]
+    if (dst / "meta" / "info.json").exists():
+        plan.commands.append(cmd)
+        return dst
+    shutil.rmtree(dst, ignore_errors=True)
+    print("\n$ " + format_command(cmd) + "   (run in-process)", flush=True)
+
+    def convert():
+        if target == "ee":
+            from ..datasets.convert import convert_dataset
+
+            convert_dataset("local/pih_world", f"local/pih_{target}", root=world, output_root=dst, progress=False)
+        else:
+            from ..datasets.baselines import make_baseline_view
+
+            make_baseline_view(target, "local/pih_world", f"local/pih_{target}", root=world, output_root=dst)
+
+    plan.commands.append(cmd)
+    stage(plan, f"convert {target}", None, convert)
+    return dst
+
+
+def train_cmd(plan: Plan, method: Method, dataset: Path, train_dir: Path) -> list[str]:
+    m = plan.budget.model
+    cmd = [bin_path("lerobot-train"), f"--policy.type={method.policy_type}", f"--dataset.repo_id=local/pih_{method.view}",
+           f"--dataset.root={dataset}", f"--policy.device={plan.device}", "--policy.push_to_hub=false",
+           "--policy.pretrained_backbone_weights=null"]
+    if method.policy_type == "gcompact":
+        cmd.append("--policy.text_encoder=null")
+        if not plan.budget.reference_noise:
+            cmd.append("--policy.reference_noise=false")
+    cmd += [f"--policy.{k}={v}" for k, v in m.items()]
+    cmd += ["--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=0.01",
+            f"--steps={plan.train_steps}", f"--batch_size={plan.batch_size}", "--num_workers=0",
+            f"--save_freq={plan.train_steps}", f"--log_freq={max(1, plan.train_steps // 10)}",
+            f"--seed={plan.seed}", f"--output_dir={train_dir}", "--wandb.enable=false"]
+    return cmd
+
+
+def train(plan: Plan, method: Method, dataset: Path) -> Path:
+    train_dir = plan.out / "train" / method.key
+    ckpt = train_dir / "checkpoints" / "last" / "pretrained_model"
+    cmd = train_cmd(plan, method, dataset, train_dir)
+    if not ckpt.exists():
+        shutil.rmtree(train_dir, ignore_errors=True)
+        stage(plan, f"train {method.key}", cmd)
+    return ckpt
+
+
+def edf_dir(plan: Plan) -> Path:
+    return plan.out / "train" / "diffedf"
+
+
+def train_edf_cmd(plan: Plan) -> list[str]:
+    return [bin_path("lerobot-equicontact"), "train-edf", "--output-dir", str(edf_dir(plan)),
+            "--num-scenes", str(plan.budget.edf_scenes), "--steps", str(plan.budget.edf_steps),
+            "--seed", str(plan.seed)]
+
+
+def train_edf(plan: Plan) -> Path:
+    """The Diff-EDF reference-frame estimator of the full-pipeline rows (``train-edf``)."""
+    out = edf_dir(plan)
+    if not (out / "model.safetensors").exists():
+        shutil.rmtree(out, ignore_errors=True)
+        stage(plan, "train diffedf", train_edf_cmd(plan))
+    return out
+
+
+def env_kwargs(plan: Plan) -> dict:
+    kw = {"variant": plan.budget.variant, "image_size": plan.budget.image_size, "clip_actions": True}
+    if plan.budget.episode_length:
+        kw["episode_length"] = plan.budget.episode_length
+    return kw
+
+
+def eval_cmd(plan: Plan, row: Row, ckpt: Path, eval_dir: Path) -> list[str]:
+    env = [f"--env.{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in env_kwargs(plan).items()]
+    return [bin_path("lerobot-eval"), f"--policy.path={ckpt}", f"--policy.device={plan.device}",
+            "--env.type=equicontact_pih", f"--env.preset={row.scenario}", *env, *row.env_flags,
+            *([f"--env.reference=diffedf:{edf_dir(plan)}"] if row.key == DIFFEDF_ROW else []),
+            f"--eval.n_episodes={plan.eval_episodes}",
+            f"--eval.batch_size={min(plan.budget.eval_batch_size, plan.eval_episodes)}",
+            f"--seed={plan.eval_seed}", f"--output_dir={eval_dir}"]
+
+
+def evaluate(plan: Plan, row: Row, ckpt: Path) -> Path:
+    eval_dir = plan.out / "eval" / f"{row.key}__{row.scenario}"
+    cmd = eval_cmd(plan, row, ckpt, eval_dir)
+    if not (eval_dir / "eval_info.json").exists():
+        shutil.rmtree(eval_dir, ignore_errors=True)
+        stage(plan, f"eval {row.id}", cmd)
+    return eval_dir
