@@ -2,7 +2,6 @@
 reference noise, and left-invariance of the actions under a global SE(3) move of the world."""
 
 import os
-from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
@@ -402,20 +401,3 @@ def test_optimize_for_inference_keeps_the_actions(tmp_path):
     policy.train()
     with pytest.raises(RuntimeError, match="reload"):
         policy.forward(training_batch())
-
-
-def test_the_shipped_cpu_config_parses_and_is_the_benchmarks_small_recipe():
-    """``lerobot-train --config_path=configs/gcompact_pih.json`` (docs/policy.md): LeRobot's parser
-    reads it into a GCompactConfig, with the small budget's transformer and no reference noise
-    (the measured CPU recipe, docs/policy.md 'In-simulator results and diagnosis')."""
-    import draccus
-    from lerobot.configs.train import TrainPipelineConfig
-
-    from lerobot_equicontact.cli.benchmark import BUDGETS, SMALL_MODEL
-
-    path = Path(__file__).resolve().parents[1] / "configs" / "gcompact_pih.json"
-    cfg = draccus.parse(TrainPipelineConfig, config_path=str(path), args=["--dataset.root=/tmp/converted"])
-    assert isinstance(cfg.policy, GCompactConfig) and cfg.dataset.root == "/tmp/converted"
-    assert {k: getattr(cfg.policy, k) for k in SMALL_MODEL} == SMALL_MODEL
-    assert cfg.policy.reference_noise is BUDGETS["small"].reference_noise is False
-    assert cfg.batch_size == BUDGETS["small"].batch_size

@@ -1,0 +1,161 @@
+"""The benchmark's protocol tables (``lerobot_equicontact/benchmark/protocol.py``) are consistent, the
+benchmark package stands below the CLI, and its outputs go where the report and the docs say."""
+
+import csv
+import dataclasses
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from lerobot_equicontact.benchmark import protocol
+from lerobot_equicontact.benchmark.protocol import BUDGETS, DEFAULT_BUDGET, FORCE_ROWS, METHODS, ROWS, SMALL_MODEL
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_every_row_names_a_known_method_and_scenario_preset():
+    from lerobot_equicontact.envs.presets import PRESETS
+
+    assert ROWS
+    for row in ROWS:
+        assert row.method in METHODS, row
+        assert row.scenario in PRESETS, row
+        assert row.scenario in protocol.SCENARIO_NAMES, row  # the report prints its name
+        assert row.table in ("benchmark", "extreme"), row
+        assert row.paper, row  # the paper's number (or "-") sits next to ours
+        assert all(f.startswith("--env.") for f in row.env_flags), row
+    assert len({r.id for r in ROWS}) == len(ROWS), "row ids (key:scenario) must be unique: --rows selects by them"
+    assert protocol.DIFFEDF_ROW in {r.key for r in ROWS}
+    for key, (name, method, overrides) in FORCE_ROWS.items():
+        assert key in {r.key for r in ROWS} and method in METHODS and name and isinstance(overrides, dict)
+    for method in METHODS.values():
+        assert method.view in ("ee", "world_pose", "world_pose_wrench") and method.policy_type in ("act", "gcompact")
+
+
+def test_select_rows_keeps_the_order_asked_and_refuses_unknown_ids():
+    from lerobot_equicontact.errors import UserError
+
+    assert protocol.select_rows(None) == list(ROWS)
+    picked = protocol.select_rows(["compact:flat_ood", "act_wo_gac:flat_in_dist"])
+    assert [r.id for r in picked] == ["compact:flat_ood", "act_wo_gac:flat_in_dist"]
+    with pytest.raises(UserError, match=r"--rows: unknown row\(s\) \['nope:flat_ood'\]"):
+        protocol.select_rows(["nope:flat_ood"])
+
+
+def test_every_budget_sets_every_field_and_the_same_transformer_fields():
+    from lerobot.policies.act.configuration_act import ACTConfig
+
+    from lerobot_equicontact.envs.validation import VARIANTS
+
+    assert DEFAULT_BUDGET in BUDGETS and set(BUDGETS) == {"tiny", "small", "full"}
+    act_fields = {f.name for f in dataclasses.fields(ACTConfig)}
+    for name, b in BUDGETS.items():
+        for f in dataclasses.fields(b):
+            value = getattr(b, f.name)
+            if f.name == "episode_length":
+                assert value is None or value > 0, name
+            elif f.type in ("int", int):
+                assert isinstance(value, int) and value > 0, (name, f.name, value)
+            else:
+                assert value is not None and value != "", (name, f.name)
+        assert b.variant in VARIANTS, name
+        assert b.eval_batch_size <= b.eval_episodes, name
+        assert set(b.model) == set(SMALL_MODEL), name  # every method of a budget gets the same transformer
+        assert set(b.model) <= act_fields, name  # each is a --policy.<field> of act (and of gcompact)
+
+
+def test_the_shipped_cpu_config_parses_and_is_the_benchmarks_small_recipe():
+    """``lerobot-train --config_path=configs/gcompact_pih.json`` (docs/policy.md): LeRobot's parser
+    reads it into a GCompactConfig, with the small budget's transformer and no reference noise
+    (the measured CPU recipe, docs/policy.md 'In-simulator results and diagnosis')."""
+    import draccus
+    from lerobot.configs.train import TrainPipelineConfig
+
+    from lerobot_equicontact.policies.gcompact.configuration_gcompact import GCompactConfig
+
+    path = REPO / "configs" / "gcompact_pih.json"
+    cfg = draccus.parse(TrainPipelineConfig, config_path=str(path), args=["--dataset.root=/tmp/converted"])
+    assert isinstance(cfg.policy, GCompactConfig) and cfg.dataset.root == "/tmp/converted"
+    assert {k: getattr(cfg.policy, k) for k in SMALL_MODEL} == SMALL_MODEL
+    assert cfg.policy.reference_noise is BUDGETS["small"].reference_noise is False
+    assert cfg.batch_size == BUDGETS["small"].batch_size
+
+
+def test_the_cli_module_still_exposes_the_protocol_names():
+    from lerobot_equicontact.cli import benchmark as cli_benchmark
+
+    for name in ("BUDGETS", "METHODS", "ROWS", "FORCE_ROWS", "SMALL_MODEL", "SCENARIO_NAMES", "Budget", "Row",
+                 "DIFFEDF_LIKE_POSITION_NOISE", "DIFFEDF_LIKE_ROTATION_NOISE_DEG", "select_rows"):
+        assert getattr(cli_benchmark, name) is getattr(protocol, name), name
+
+
+_NO_CLI_PROBE = """
+import sys
+from pathlib import Path
+
+import lerobot_equicontact.benchmark
+from lerobot_equicontact.benchmark import force_profile, protocol, report, runner, stages
+from lerobot_equicontact.benchmark.report import EvalResult, write_outputs
+
+out = Path(sys.argv[1])
+budget = protocol.BUDGETS["tiny"]
+plan = runner.Plan(out=out, budget_name="tiny", budget=budget, episodes=2, train_steps=2, batch_size=2,
+                   eval_episodes=2, force_episodes=1, rows=protocol.select_rows(["compact:flat_ood"]),
+                   device="cpu", seed=0, eval_seed=1000, log=out / "logs")
+plan.commands.append(runner.eval_cmd(plan, plan.rows[0], out / "ckpt", out / "eval"))
+results = [EvalResult(row=plan.rows[0], episodes=[{"episode": 0, "success": True, "sum_reward": 1.0},
+                                                  {"episode": 1, "success": False, "sum_reward": 0.0}], first_seed=1000)]
+profiles = {"compact": {"name": "CompACT", "episodes": [{"seed": 1000, "success": True,
+                                                          "wrench": [[0, 0, -2.0, 0, 0, 0]] * 5}]}}
+write_outputs(plan, results, profiles, Path(sys.argv[2]), Path(sys.argv[3]), total_wall_s=1.0)
+cli = sorted(m for m in sys.modules if m == "lerobot_equicontact.cli" or m.startswith("lerobot_equicontact.cli."))
+print("CLI=" + ",".join(cli))
+"""
+
+
+@pytest.mark.parametrize("report_where", ["in_results_dir", "elsewhere"])
+def test_the_benchmark_package_imports_no_cli_module_and_the_report_links_its_png(tmp_path, report_where):
+    """Writing the whole report (protocol -> runner -> report -> force-profile plot) never imports
+    ``lerobot_equicontact.cli``: the benchmark package sits below the command. The report's image
+    link resolves from wherever the report is written (``--report`` may point outside ``--results-dir``)."""
+    results_dir = tmp_path / "results"
+    report = results_dir / "results.md" if report_where == "in_results_dir" else tmp_path / "docs" / "results.md"
+    env = {**os.environ, "MUJOCO_GL": "egl", "HF_HUB_OFFLINE": "1", "OMP_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-c", _NO_CLI_PROBE,
+                          str(tmp_path / "out"), str(results_dir), str(report)],
+                         capture_output=True, text=True, timeout=300, env=env)
+    assert out.returncode == 0, out.stderr
+    line = [ln for ln in out.stdout.splitlines() if ln.startswith("CLI=")][-1]
+    assert line == "CLI=", line
+    with open(results_dir / "per_episode.csv") as f:
+        assert [(r["row"], r["seed"], r["success"]) for r in csv.DictReader(f)] == [("compact", "1000", "1"), ("compact", "1001", "0")]
+    text = report.read_text()
+    links = re.findall(r"!\[z force during insertion\]\(([^)]+)\)", text)
+    assert len(links) == 1
+    assert (report.parent / links[0]).resolve() == (results_dir / "force_profile.png").resolve()
+    assert (results_dir / "force_profile.png").stat().st_size > 1000
+    assert "| CompACT | [World Pose, FT] | [World Pose, Gains] | Flat platform (OOD) | 1 / 2 | 0 / 10 |" in text
+
+
+def test_the_default_results_dir_is_the_repositorys_results_folder():
+    """``--results-dir`` defaults to ``results/`` (the report in it), where the repository keeps the
+    published run's outputs; docs/results.md's figure and the CSVs it cites are there."""
+    from lerobot_equicontact.benchmark.runner import DEFAULT_RESULTS_DIR, REPORT_NAME
+    from lerobot_equicontact.cli.main import build_parser
+
+    args = build_parser().parse_args(["benchmark"])
+    assert args.results_dir == DEFAULT_RESULTS_DIR == Path("results") and args.report is None and REPORT_NAME == "results.md"
+    assert not (REPO / "benchmarks").exists(), "the speed scripts live in perf/, the benchmark's outputs in results/"
+    doc = (REPO / "docs" / "results.md").read_text()
+    for link in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", doc):
+        assert (REPO / "docs" / link).is_file(), link
+    for cited in re.findall(r"`(results/[\w./]+)`", doc):
+        assert (REPO / cited).exists(), cited
+    with open(REPO / DEFAULT_RESULTS_DIR / "per_episode.csv") as f:
+        rows = list(csv.DictReader(f))
+    known = {(r.key, r.scenario) for r in ROWS}
+    assert rows and {(r["row"], r["scenario"]) for r in rows} <= known
