@@ -63,11 +63,7 @@ LAYERS: list[tuple[str, ...]] = [
 #: (importer, imported) -> why it may stay. Keep it short; every entry is a debt.
 ALLOWED_UPWARD: dict[tuple[str, str], str] = {}
 #: frozenset of the modules of a circle -> why it may stay.
-ALLOWED_CYCLES: dict[frozenset[str], str] = {
-    frozenset({f"{PKG}.benchmark.report", f"{PKG}.cli.benchmark"}):
-        "benchmark.report reads the scenario names and noise levels from cli.benchmark (function-level); "
-        "the benchmark restructuring of issue #12 moves those constants into benchmark/ and removes this entry",
-}
+ALLOWED_CYCLES: dict[frozenset[str], str] = {}
 #: (importer, private module) -> why it may stay.
 ALLOWED_PRIVATE: dict[tuple[str, str], str] = {
     (f"{PKG}.control.gains", f"{PKG}.geometry._backend"):
