@@ -41,7 +41,13 @@ images                              as above
 ==================================  =====  ==================================================
 
 rot6d = first two columns of R; rotvec = axis * angle; gains ``(Kp xyz, KR xyz)`` along the
-desired end-effector frame's axes.
+desired end-effector frame's axes. Names: :data:`GCEV_NAMES`, :data:`EE_STATE_NAMES`,
+:data:`EE_ACTION_NAMES`.
+
+Also defined here, once: the rate :data:`FPS` (the env's ``CONTROL_FPS``), the camera names
+:data:`WRIST_CAMERAS` / :data:`EXTERNAL_CAMERAS`. This module imports only :mod:`..errors` and
+:mod:`..geometry` (``WORLD_POSE_DIM`` is geometry's ``POS_ROT6D_DIM``); every other layer reads it
+(``tests/test_import_graph.py``).
 """
 
 from __future__ import annotations
