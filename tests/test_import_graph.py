@@ -65,11 +65,7 @@ ALLOWED_UPWARD: dict[tuple[str, str], str] = {}
 #: frozenset of the modules of a circle -> why it may stay.
 ALLOWED_CYCLES: dict[frozenset[str], str] = {}
 #: (importer, private module) -> why it may stay.
-ALLOWED_PRIVATE: dict[tuple[str, str], str] = {
-    (f"{PKG}.control.gains", f"{PKG}.geometry._backend"):
-        "control/gains.py was outside this change; geometry exports as_array/backend now, switch it to "
-        "`from ..geometry import as_array, backend` and remove this entry",
-}
+ALLOWED_PRIVATE: dict[tuple[str, str], str] = {}
 
 #: Names with one definition (a literal value) in the package: in schema, or where schema takes them from.
 #: Other modules may alias them (``CONTROL_FPS = v.CONTROL_FPS``, ``GCEV_NAMES = list(schema.GCEV_NAMES)``).

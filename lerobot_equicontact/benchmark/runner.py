@@ -25,6 +25,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..datasets.completeness import has_episodes
 from .stages import bin_path, format_command, read_episodes, run_timed
 from .protocol import BUDGETS, DEFAULT_BUDGET, DIFFEDF_ROW, FORCE_ROWS, METHODS, Budget, Method, Row, select_rows
 
@@ -191,8 +192,10 @@ def collect(plan: Plan) -> Path:
            "--episodes", str(plan.episodes), "--preset", "flat_in_dist", "--variant", plan.budget.variant,
            "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed)]
     plan.commands.append(cmd)
-    if not (world / "meta" / "info.json").exists():
+    if not has_episodes(world, plan.episodes):  # absent, or kept short by a stopped collect
         shutil.rmtree(world, ignore_errors=True)
+        for target in ("ee", "world_pose", "world_pose_wrench"):  # views of the old data
+            shutil.rmtree(plan.out / "data" / f"pih_{target}", ignore_errors=True)
         stage(plan, "collect", cmd)
     return world
 

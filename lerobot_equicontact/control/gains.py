@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..geometry._backend import as_array, backend
+from ..geometry import as_array, backend
 from ..geometry.checks import check_finite, check_shape
 
 GAIN_DIM = 6
