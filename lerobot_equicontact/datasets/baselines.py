@@ -108,6 +108,7 @@ def make_baseline_view(
             raise DatasetConversionError(f"fps: the source dataset runs at {meta.fps} Hz, expected {expected_fps} Hz "
                                          "(pass --any-fps, in Python expected_fps=None, to accept it).")
         src = open_source_dataset(repo_id, root, meta)
+        src_root = Path(src.root)  # a Hub source lives in LeRobot's snapshot cache, not at HF_LEROBOT_HOME/<repo>
         changed = (schema.STATE, schema.ACTION)
         stale = set(changed) | set(source.replaced)
 

@@ -321,6 +321,7 @@ def convert_dataset(
     src_root, out_root = source_and_output_roots(repo_id, root, output_repo_id, output_root)
     with removed_on_failure(None if root is not None else src_root):
         meta = load_source_metadata(repo_id, root)
+        src_root = Path(meta.root)
         if source_transform is not None:
             world_feats, split_column_fn = source_transform(meta, src_root)
             source = validate_world_features(world_feats, meta.fps, expected_fps, require_wrench=False)
@@ -333,6 +334,7 @@ def convert_dataset(
             column_fn = source.columns
         new_features = ee_features(world_feats, source)
         src = open_source_dataset(repo_id, root, meta)
+        src_root = Path(src.root)  # a Hub source lives in LeRobot's snapshot cache, not at HF_LEROBOT_HOME/<repo>
 
         with staged_output(out_root) as tmp:
             _copy_static_files(src_root, tmp)
