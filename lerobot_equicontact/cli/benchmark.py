@@ -1,26 +1,9 @@
 """``lerobot-equicontact benchmark``: the paper's tables, reproduced in the simulator.
 
-Protocol (paper Sec. "Peg-in-Hole Benchmark Results"; docs/results.md states the measured numbers):
-
-1. ``collect`` scripted-expert demonstrations on the fixed flat platform only (start poses
-   randomized): ONE world-frame dataset feeds every method;
-2. dataset views: ``convert --target ee`` (EquiContact), ``--target world_pose`` (ACT: world pose in,
-   world pose out) and ``--target world_pose_wrench`` (CompACT: world pose + F/T in, world pose +
-   gains out);
-3. ``lerobot-train`` each policy with the same steps, batch, seed and transformer sizes: LeRobot's
-   own ``act`` for the baselines, ``gcompact`` (reference-noise augmentation on) for EquiContact;
-4. ``lerobot-eval`` every row of Table "Benchmark Results" and Table "extreme transformations" with
-   the same evaluation seeds (episode ``i`` of every row uses env seed ``--eval-seed + i``):
-   ACT w/o GAC (``controller=stiff``, safety stop), ACT w/ GAC (fixed high gains), CompACT
-   (``policy_frame=world_wrench``), EquiContact (``policy_frame=ee``) with ground-truth reference
-   frames perturbed like the paper's Diff-EDF errors and with exact ground truth;
-5. force profiles: a few in-process rollouts per method (checkpoints loaded with
-   ``from_pretrained``), the EE-frame wrench logged every step, plotted like the paper's Fig.
-   force-profile comparison;
-6. the report (markdown tables next to the paper's numbers, per-episode CSV, commands, budget, CPU
-   time, machine), printed at the end.
-
-Stages whose outputs exist are skipped (an interrupted run resumes); ``--force`` redoes them.
+Argument parsing only: the protocol (budgets, methods, rows) is :mod:`lerobot_equicontact.benchmark.protocol`,
+its stages (collect, dataset views, train, evaluate, force profiles, report) are
+:mod:`lerobot_equicontact.benchmark.runner`; docs/results.md states the measured numbers. Stages whose
+outputs exist are skipped (an interrupted run resumes); ``--force`` redoes them.
 """
 
 from __future__ import annotations
