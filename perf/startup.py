@@ -8,8 +8,9 @@ of ``--repeats`` runs. Three tables:
 1. ``lerobot-equicontact`` answers that need no data: ``--help``, every subcommand's ``--help``,
    user errors (a bad flag, a missing path, a bad value), and ``import lerobot_equicontact``.
 2. The data and perception commands on tiny inputs (collect 1 episode, convert it, train-edf 2
-   steps): their total import time (``python -X importtime``, sum of the top-level imports) beside
-   LeRobot's own ``import lerobot.datasets``, and whether ``lerobot.policies`` was imported.
+   steps): their total import time (``python -X importtime``, sum of the top-level imports; median
+   of the repeats, collect once) beside LeRobot's own ``import lerobot.datasets`` (median), and
+   whether ``lerobot.policies`` was imported.
 3. LeRobot's CLIs (``--help``) with the plugin discovered and with it hidden from LeRobot's
    discovery (``importlib.metadata.distributions`` filtered), run alternately.
 """
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -109,9 +111,10 @@ def main() -> None:
             print(f"| `{name}` | {rc} | {sec:.2f} |")
 
         print("\n| command (tiny input) | imports, s | `lerobot.policies` imported |\n|---|---:|---|")
-        base = subprocess.run([sys.executable, "-X", "importtime", "-c", "import lerobot.datasets"],
-                              capture_output=True, text=True, env=ENV).stderr
-        base_s = top_level_import_us(base) / 1e6
+        base_s = statistics.median(
+            top_level_import_us(subprocess.run([sys.executable, "-X", "importtime", "-c", "import lerobot.datasets"],
+                                               capture_output=True, text=True, env=ENV).stderr) / 1e6
+            for _ in range(r))
         print(f"| `import lerobot.datasets` (LeRobot alone) | {base_s:.2f} | - |")
         world = tmp / "world"
         for name, cmd in (
@@ -122,7 +125,12 @@ def main() -> None:
             ("train-edf (2 steps)", ["train-edf", "--output-dir", str(tmp / "edf"), "--num-scenes", "2", "--steps",
                                      "2", "--source", "synthetic", "--no-eval"]),
         ):
-            sec, policies, rc = import_seconds(cmd)
+            runs = []
+            for i in range(r if name.startswith("convert") or name.startswith("train-edf") else 1):
+                runs.append(import_seconds(cmd))
+                shutil.rmtree(tmp / "ee", ignore_errors=True)
+                shutil.rmtree(tmp / "edf", ignore_errors=True)
+            sec, policies, rc = statistics.median(x[0] for x in runs), any(x[1] for x in runs), max(x[2] for x in runs)
             print(f"| `{name}`{'' if rc == 0 else f' (exit {rc})'} | {sec:.2f} | {policies} |")
 
     print("\n| LeRobot CLI | with the plugin, s | plugin hidden, s | ratio |\n|---|---:|---:|---:|")
