@@ -48,6 +48,7 @@ TASK_PROMPT_SET: dict[str, str] = {"insert": "pih_place", "pick": "pih_pick"}
 _VARIANT_TO_TASK = {"place": "insert", "pick": "pick"}
 VISION_BACKBONES = ("resnet18", "resnet34", "resnet50", "clip_rn50")
 CLIP_RN50_TIMM_MODEL = "resnet50_clip"
+INFERENCE_BACKENDS = ("torch", "onnxruntime")
 
 
 @PreTrainedConfig.register_subclass("gcompact")
@@ -107,6 +108,15 @@ class GCompactConfig(ACTConfig):
             ``p / scale``).
         aux_reference_rotation_scale_deg: degrees per unit of the auxiliary rot6d target (L1 loss on
             ``rot6d / radians(scale)``, a rot6d entry moves by about the angle in radians).
+        optimizer_fused: train with PyTorch's fused AdamW kernel (optimizer type ``adamw_fused``, the
+            same update as ACT's ``adamw``; 6x cheaper optimizer steps on CPU). ``false``: ACT's ``adamw``.
+        inference_backend: what runs the network in ``predict_action_chunk`` / ``select_action`` at
+            deployment. "torch" (default): PyTorch. "onnxruntime": the eval-mode network (prompt
+            embedding and FiLM folded in) is exported once to ONNX and run by ONNX Runtime on CPU
+            (``pip install 'lerobot_policy_equicontact[fast]'``), same actions to ~1e-6 and about half
+            the CPU time of PyTorch at the paper's sizes (``perf/policy_speed.py``). Training always
+            runs in PyTorch; the option is saved with the checkpoint and can be overridden at
+            evaluation (``--policy.inference_backend=...``).
     """
 
     # Input / output structure (paper: chunk 60 at 30 Hz; queried every step, temporal ensembling).
@@ -139,6 +149,9 @@ class GCompactConfig(ACTConfig):
     aux_reference_weight: float = 0.0
     aux_reference_position_scale: float = 0.005
     aux_reference_rotation_scale_deg: float = 5.0
+    # Speed: the optimizer kernel at training, the runtime at inference (both exact up to rounding).
+    optimizer_fused: bool = True
+    inference_backend: str = "torch"
     # Deprecated name of ``task`` ("place" = "insert", "pick"); read from older checkpoints too.
     variant: str | None = None
 
@@ -155,6 +168,8 @@ class GCompactConfig(ACTConfig):
             raise UserError(f"--policy.task must be one of {sorted(TASK_DIMS)}, got {self.task!r}.")
         if self.prompt_set is None:
             self.prompt_set = TASK_PROMPT_SET[self.task]
+        if self.inference_backend not in INFERENCE_BACKENDS:
+            raise UserError(f"--policy.inference_backend must be one of {INFERENCE_BACKENDS}, got {self.inference_backend!r}.")
         if self.vision_backbone not in VISION_BACKBONES:
             raise UserError(f"--policy.vision_backbone must be one of {VISION_BACKBONES}, got {self.vision_backbone!r}.")
         self._validate_sizes()
@@ -243,6 +258,15 @@ class GCompactConfig(ACTConfig):
                 f"--policy.temporal_ensemble_coeff must be a finite number (the paper uses 0.01) or null for chunked "
                 f"execution, got {self.temporal_ensemble_coeff!r}."
             )
+
+    def get_optimizer_preset(self):
+        """ACT's AdamW preset; with ``optimizer_fused`` as ``adamw_fused`` (same update, fused kernel)."""
+        preset = super().get_optimizer_preset()
+        if not self.optimizer_fused:
+            return preset
+        from .optim import FusedAdamWConfig
+
+        return FusedAdamWConfig(**vars(preset))
 
     @property
     def model_state_dim(self) -> int:

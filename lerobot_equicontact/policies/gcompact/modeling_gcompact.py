@@ -42,7 +42,7 @@ from lerobot.policies.act.modeling_act import (
     ACTTemporalEnsembler,
 )
 from lerobot.policies.pretrained import PreTrainedPolicy
-from lerobot.utils.constants import OBS_STATE
+from lerobot.utils.constants import OBS_IMAGES, OBS_STATE
 
 from lerobot_equicontact.processors.steps import AUX_REFERENCE_TARGET, check_policy_inputs
 
@@ -80,6 +80,8 @@ class GCompact(ACT):
         self.encoder_img_feat_input_proj = nn.Conv2d(trunk.out_channels, config.dim_model, kernel_size=1)
         self.encoder_cam_feat_pos_embed = ACTSinusoidalPositionEmbedding2d(config.dim_model // 2)
         self.film = FiLM(config.text_embedding_dim, trunk.out_channels) if config.use_film else None
+        #: all cameras through the trunk in one call (``forward``); ``False`` runs ACT's per-camera loop
+        self.batch_cameras = True
         if config.freeze_backbone:
             self.backbone.requires_grad_(False)
         # Training-only localization head (``aux_reference_weight > 0``): reads the projected image
@@ -120,12 +122,28 @@ class GCompact(ACT):
             self.backbone.modulation = None
 
     def forward(self, batch: dict[str, Tensor]):
+        """ACT's forward, with every camera through the trunk in one batched call.
+
+        ACT runs its backbone once per camera; here the cameras' images (same shape) are stacked
+        along the batch, run through the trunk together and split again, and ACT's camera loop then
+        reads the ready feature maps (``FiLMedBackbone.passthrough``). Frozen batch norms make this
+        the same function, up to float rounding (tested); it saves a quarter of the trunk's
+        forward + backward time at batch 8 on CPU (``perf/train_speed.py``).
+        """
         if self.film is not None and self.backbone.modulation is None:
             raise RuntimeError(
                 "GCompact.forward called outside `conditioned_on(text_embedding)`: the FiLM modulation is "
                 "unset. Use GCompactPolicy.forward / predict_action_chunk, or wrap the call."
             )
-        return super().forward(batch)
+        images = batch.get(OBS_IMAGES)
+        if not self.batch_cameras or not images or len(images) < 2 or len({img.shape for img in images}) > 1:
+            return super().forward(batch)
+        features = self.backbone(torch.cat(list(images)))["feature_map"].chunk(len(images))
+        self.backbone.passthrough = True
+        try:
+            return super().forward({**batch, OBS_IMAGES: list(features)})
+        finally:
+            self.backbone.passthrough = False
 
 
 def _prompts_key(encoder_id: str | None, prompts: tuple[str, ...]) -> int:
@@ -154,6 +172,7 @@ class GCompactPolicy(ACTPolicy):
         self.register_buffer("prompt_embedding_key", torch.tensor(0, dtype=torch.int64))
         self.register_buffer("prompt_embedding_ready", torch.tensor(False))
         self.inference_optimized = False
+        self._onnx = None  # the ONNX Runtime session of ``inference_backend="onnxruntime"``, built lazily
         self._input_shapes = policy_input_shapes(config)
         self._aux_off_logged = False
         self.reset()
@@ -234,11 +253,32 @@ class GCompactPolicy(ACTPolicy):
         # The checkpoint's input shapes (a 64x64 policy on a 32x32 env would otherwise run silently),
         # also for pre-processors saved before they had the `equicontact/policy_input_check` step.
         check_policy_inputs(batch, self._input_shapes, (OBS_STATE,))
+        if self.config.inference_backend == "onnxruntime":
+            return self._predict_onnx(self._model_batch(batch))
         text = None
         if self.config.use_film:
             text = self.inference_text_embedding().expand(batch[OBS_STATE].shape[0], -1)
         with self.model.conditioned_on(text):
             return super().predict_action_chunk(self._model_batch(batch))
+
+    # -- ONNX Runtime inference (``inference_backend="onnxruntime"``) ---------------------------------
+    def _predict_onnx(self, batch: dict[str, Tensor]) -> Tensor:
+        images = [batch[key] for key in self.config.image_features]
+        if self._onnx is None:
+            from .onnx_runtime import OnnxChunkPredictor
+
+            text = self.inference_text_embedding() if self.config.use_film else None
+            self._onnx = OnnxChunkPredictor(self.model, text, batch[OBS_STATE], images)
+        return self._onnx(batch[OBS_STATE], images).to(batch[OBS_STATE].device)
+
+    def train(self, mode: bool = True):
+        if mode:
+            self._onnx = None  # the weights may change: re-export at the next prediction
+        return super().train(mode)
+
+    def load_state_dict(self, *args, **kwargs):
+        self._onnx = None
+        return super().load_state_dict(*args, **kwargs)
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """ACT's loss (masked L1 + ``kl_weight`` * KL), FiLM-conditioned on each sample's task."""

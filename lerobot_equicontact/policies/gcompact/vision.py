@@ -112,11 +112,18 @@ class FiLMedBackbone(nn.Module):
         super().__init__()
         self.trunk = trunk
         self.modulation: tuple[Tensor, Tensor] | None = None
+        #: set by ``GCompact.forward`` while ACT's camera loop runs on feature maps computed beforehand
+        self.passthrough = False
 
     def forward(self, x: Tensor) -> dict[str, Tensor]:
+        if self.passthrough:
+            return {"feature_map": x}
         z = self.trunk(x)
         if self.modulation is not None:
             beta, gamma = self.modulation
+            if z.shape[0] != beta.shape[0]:  # several cameras stacked along the batch: (n * B, C, h, w)
+                repeats = z.shape[0] // beta.shape[0]
+                beta, gamma = beta.repeat(repeats, 1), gamma.repeat(repeats, 1)
             z = beta[:, :, None, None] * z + gamma[:, :, None, None]
         return {"feature_map": z}
 

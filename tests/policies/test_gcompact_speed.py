@@ -1,0 +1,111 @@
+"""The speed paths of G-CompACT change nothing but the speed: the batched camera trunk, the fused
+AdamW preset and the ONNX Runtime inference backend against the plain PyTorch policy."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+from lerobot.optim.optimizers import AdamWConfig
+
+from lerobot_equicontact.errors import UserError
+from lerobot_equicontact.policies.gcompact.configuration_gcompact import GCompactConfig
+from lerobot_equicontact.policies.gcompact.modeling_gcompact import GCompactPolicy
+from lerobot_equicontact.policies.gcompact.optim import FusedAdamWConfig
+
+from test_gcompact import make_policy, observation, tiny_config, training_batch  # noqa: E402
+
+
+def _grads(policy) -> dict[str, torch.Tensor]:
+    return {n: p.grad.clone() for n, p in policy.named_parameters() if p.grad is not None}
+
+
+def test_batched_camera_trunk_is_acts_per_camera_loop():
+    policy = make_policy()
+    policy.train()
+    batch = training_batch(batch_size=3)
+    results = {}
+    for batched in (True, False):
+        policy.model.batch_cameras = batched
+        policy.zero_grad()
+        torch.manual_seed(7)  # the CVAE's reparameterisation noise
+        loss, _ = policy.forward(batch)
+        loss.backward()
+        policy.eval()
+        results[batched] = (loss.detach(), _grads(policy), policy.predict_action_chunk(observation(3)))
+        policy.train()
+    (l1, g1, a1), (l2, g2, a2) = results[True], results[False]
+    assert torch.allclose(l1, l2, rtol=1e-5, atol=1e-6)
+    assert g1.keys() == g2.keys() and any(k.startswith("model.backbone.trunk") for k in g1)
+    for k in g1:
+        assert torch.allclose(g1[k], g2[k], rtol=1e-3, atol=1e-5), k
+    assert torch.allclose(a1, a2, atol=1e-5)
+
+
+def test_fused_adamw_preset_is_adamw_and_resumes_from_its_config():
+    config = tiny_config()
+    preset = config.get_optimizer_preset()
+    assert isinstance(preset, FusedAdamWConfig) and preset.type == "adamw_fused"
+    assert type(tiny_config(optimizer_fused=False).get_optimizer_preset()) is AdamWConfig
+    # same update as torch's AdamW, one kernel (CPU has a fused kernel)
+    torch.manual_seed(0)
+    a, b = torch.nn.Linear(4, 3), torch.nn.Linear(4, 3)
+    b.load_state_dict(a.state_dict())
+    fused = preset.build([{"params": list(a.parameters())}])
+    plain = AdamWConfig(**vars(preset)).build([{"params": list(b.parameters())}])
+    assert fused.defaults.get("fused") is True
+    for _ in range(3):
+        for m, opt in ((a, fused), (b, plain)):
+            opt.zero_grad()
+            m(torch.ones(2, 4)).square().sum().backward()
+            opt.step()
+    for p, q in zip(a.parameters(), b.parameters()):
+        assert torch.allclose(p, q, atol=1e-6)
+    # a saved train config names the type; parsing it back finds our registration
+    from lerobot.optim.optimizers import OptimizerConfig
+
+    assert OptimizerConfig.get_choice_class("adamw_fused") is FusedAdamWConfig
+    assert json.loads(json.dumps({"type": preset.type}))["type"] in OptimizerConfig.get_known_choices()
+
+
+def test_onnxruntime_backend_gives_the_torch_actions_and_follows_the_weights(tmp_path):
+    pytest.importorskip("onnxruntime")
+    policy = make_policy()
+    policy.eval()
+    obs = observation(batch_size=1)
+    expected = policy.predict_action_chunk(obs)
+    policy.config.inference_backend = "onnxruntime"
+    got = policy.predict_action_chunk(obs)
+    assert policy._onnx is not None and got.shape == expected.shape
+    assert torch.allclose(got, expected, atol=1e-4)
+    # a different batch size reuses the same graph (dynamic batch)
+    obs3 = observation(batch_size=3, seed=4)
+    policy.config.inference_backend = "torch"
+    expected3 = policy.predict_action_chunk(obs3)
+    policy.config.inference_backend = "onnxruntime"
+    assert torch.allclose(policy.predict_action_chunk(obs3), expected3, atol=1e-4)
+    # select_action (temporal ensembling) through the backend
+    policy.reset()
+    action = policy.select_action(obs)
+    assert action.shape == (1, expected.shape[-1]) and torch.isfinite(action).all()
+    # new weights: training mode drops the session, the next prediction follows the new network
+    policy.train()
+    assert policy._onnx is None
+    with torch.no_grad():
+        policy.model.action_head.bias.add_(1.0)
+    policy.eval()
+    assert torch.allclose(policy.predict_action_chunk(obs), expected + 1.0, atol=1e-4)
+    # the option is saved with the checkpoint and overridable on load
+    policy.config.inference_backend = "onnxruntime"
+    policy.save_pretrained(tmp_path)
+    assert json.loads((tmp_path / "config.json").read_text())["inference_backend"] == "onnxruntime"
+    reloaded = GCompactPolicy.from_pretrained(tmp_path)
+    assert reloaded.config.inference_backend == "onnxruntime"
+    assert torch.allclose(reloaded.predict_action_chunk(obs), expected + 1.0, atol=1e-4)
+
+
+def test_bad_inference_backend_is_one_line():
+    with pytest.raises(UserError, match="inference_backend must be one of"):
+        tiny_config(inference_backend="tensorrt")
+    assert "onnxruntime" in GCompactConfig.__doc__
