@@ -9,13 +9,16 @@ hashed fallback is used here, which costs the same as a cache hit on CLIP embedd
 
 Measured, each as the median over the timed repetitions, policies interleaved to share load drift:
 
-* training step: forward + backward + AdamW step (``policy.train()``), batch 8;
+* training step: forward + backward + optimizer step (``policy.train()``), batch 8, each policy with
+  the optimizer its config presets (ACT: ``adamw``; G-CompACT: ``adamw_fused``), and the ablation
+  "G-CompACT on ACT's paths" (per-camera trunk calls, ``adamw``) to show what the two speed paths give;
 * ACT chunk prediction: ``predict_action_chunk`` at batch 1 (ACT's default chunked execution);
 * G-CompACT closed-loop step: ``select_action`` with temporal ensembling (a prediction every step),
   batch 1, under ``torch.inference_mode`` — plain, with the inference-only speed-ups of
   ``GCompactPolicy.optimize_for_inference()`` (batch norms folded into convolutions, channels-last),
   and additionally under ``torch.autocast("cpu", dtype=torch.bfloat16)`` (pays off on CPUs with
-  AVX512-BF16/AMX; the printed action difference shows its cost in accuracy);
+  AVX512-BF16/AMX; the printed action difference shows its cost in accuracy), and with
+  ``inference_backend="onnxruntime"`` (the network run by ONNX Runtime, ``onnx_runtime.py``);
 * the ResNet-18 trunk alone on the two cameras, to show where the time goes.
 
 Prints a Markdown table; ratios are G-CompACT / ACT from this run.
@@ -104,12 +107,17 @@ def main() -> None:
     sizes = dict(dim_model=args.dim_model, dim_feedforward=args.dim_feedforward, n_encoder_layers=args.n_encoder_layers)
 
     act, gc = make_policies(args.image_size, args.chunk, **sizes)
+    gc_act_paths = make_policies(args.image_size, args.chunk, **sizes)[1]
+    gc_act_paths.model.batch_cameras = False
     train_data = batch(args.batch_size, args.image_size, args.chunk, with_action=True)
-    policies = {"act": act, "gcompact": gc}
+    policies = {"act": act, "gcompact": gc, "gcompact on ACT's paths": gc_act_paths}
     steps = {}
     for name, policy in policies.items():
         policy.train()
-        optimizer = torch.optim.AdamW(policy.get_optim_params(), lr=1e-5, weight_decay=1e-4)
+        preset = policy.config.get_optimizer_preset()
+        if name == "gcompact on ACT's paths":
+            preset = ACTConfig.get_optimizer_preset(policy.config)
+        optimizer = preset.build(policy.get_optim_params())
         steps[name] = train_step_fn(policy, optimizer, train_data)
         if not args.skip_train:
             steps[name]()  # warm-up
@@ -126,8 +134,12 @@ def main() -> None:
     gc_fast.load_state_dict(gc.state_dict())
     gc_fast.eval()
     gc_fast.optimize_for_inference()
+    gc_ort = make_policies(args.image_size, args.chunk, **sizes)[1]
+    gc_ort.load_state_dict(gc.state_dict())
+    gc_ort.eval()
+    gc_ort.config.inference_backend = "onnxruntime"
     infer = {"act chunk": [], "gcompact step": [], "gcompact step (optimized)": [],
-             "gcompact step (optimized, bf16)": [], "trunk, 2 cameras": []}
+             "gcompact step (optimized, bf16)": [], "gcompact step (onnxruntime)": [], "trunk, 2 cameras": []}
 
     def bf16_step():
         with torch.autocast("cpu", dtype=torch.bfloat16):
@@ -139,9 +151,10 @@ def main() -> None:
             "gcompact step": lambda: gc.select_action(obs),
             "gcompact step (optimized)": lambda: gc_fast.select_action(obs),
             "gcompact step (optimized, bf16)": bf16_step,
+            "gcompact step (onnxruntime)": lambda: gc_ort.select_action(obs),
             "trunk, 2 cameras": lambda: [gc.model.backbone.trunk(obs[k]) for k in CAMS],
         }
-        gc.reset(), gc_fast.reset()
+        gc.reset(), gc_fast.reset(), gc_ort.reset()
         for fn in calls.values():
             fn(), fn()  # warm-up
         for _ in range(args.infer_steps):
@@ -151,6 +164,7 @@ def main() -> None:
         gc.reset(), gc_fast.reset()
         reference = gc.predict_action_chunk(obs)
         max_diff = (reference - gc_fast.predict_action_chunk(obs)).abs().max().item()
+        ort_diff = (reference - gc_ort.predict_action_chunk(obs)).abs().max().item()
         with torch.autocast("cpu", dtype=torch.bfloat16):
             bf16_diff = (reference - gc_fast.predict_action_chunk(obs).float()).abs().max().item()
 
@@ -172,12 +186,18 @@ def main() -> None:
         print(f"| {label} | " + " | ".join(cells) + " |")
 
     row(f"training step (batch {args.batch_size})", "act", "gcompact")
+    row(f"training step, G-CompACT on ACT's paths (per-camera trunk, adamw)", "act", "gcompact on ACT's paths")
     row("prediction at batch 1 (ACT: a chunk; G-CompACT: select_action with ensembling)", "act chunk", "gcompact step")
     row("G-CompACT step after optimize_for_inference()", "act chunk", "gcompact step (optimized)")
     row("G-CompACT step, optimize_for_inference() + bf16 autocast", "act chunk", "gcompact step (optimized, bf16)")
+    row("G-CompACT step, inference_backend=onnxruntime", "act chunk", "gcompact step (onnxruntime)")
     row("of which: ResNet-18 trunk on the 2 cameras (plain fp32)", None, "trunk, 2 cameras")
+    if not args.skip_train:
+        ratio = {k: wall["act"] / wall[k] for k in ("gcompact", "gcompact on ACT's paths")}
+        print(f"\ntraining samples/s vs ACT (wall): G-CompACT {ratio['gcompact']:.2f}x, on ACT's paths "
+              f"{ratio["gcompact on ACT's paths"]:.2f}x")
     print(f"\nmax |action difference| vs plain (normalized units): optimized {max_diff:.2e}, "
-          f"optimized + bf16 {bf16_diff:.2e}")
+          f"optimized + bf16 {bf16_diff:.2e}, onnxruntime {ort_diff:.2e}")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 
 Layers, lowest first (a module may import its own layer and the layers below it)::
 
-    0  errors, prompts, video_backend   leaf modules: import nothing of the package
+    0  errors, prompts, video_backend,  leaf modules: import nothing of the package
+       threads
     1  geometry                         SE(3) math (numpy / torch)
     2  control                          gains, admittance
     3  datasets.schema                  feature names, dimensions, rates, camera names (pure names)
@@ -45,7 +46,7 @@ PKG = "lerobot_equicontact"
 ROOT = Path(__file__).resolve().parents[1] / PKG
 
 LAYERS: list[tuple[str, ...]] = [
-    ("errors", "prompts", "video_backend"),
+    ("errors", "prompts", "video_backend", "threads"),
     ("geometry",),
     ("control",),
     ("datasets.schema",),

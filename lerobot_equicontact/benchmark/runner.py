@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..datasets.completeness import has_episodes
+from ..threads import stage_threads, thread_env
 from .stages import bin_path, format_command, read_episodes, run_timed
 from .protocol import BUDGETS, DEFAULT_BUDGET, DIFFEDF_ROW, FORCE_ROWS, METHODS, Budget, Method, Row, select_rows
 
@@ -168,13 +169,14 @@ def train_and_evaluate(plan: Plan, methods: list[str], views: dict[str, Path]) -
 def stage(plan: Plan, name: str, cmd: list[str] | None, fn=None) -> None:
     """Run a stage (a subprocess ``cmd`` or an in-process ``fn``), timing wall and CPU seconds.
 
-    With ``plan.jobs`` > 1 each subprocess gets one torch/OpenMP thread (one per core).
+    With ``plan.jobs`` > 1 each subprocess gets one torch/OpenMP thread (one per core); with one
+    job, the cores idle when the stage starts (``threads.stage_threads``).
     """
     import resource
 
     t = time.perf_counter()
     if cmd is not None:
-        extra = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"} if plan.jobs > 1 else None
+        extra = thread_env(1 if plan.jobs > 1 else stage_threads())
         log = plan.log / (name.replace(" ", "_").replace(":", "_") + ".log")
         _, cpu = run_timed(cmd, log=log, stage=f"benchmark ({name})", extra_env=extra)
     else:

@@ -19,8 +19,9 @@ import shutil
 import time
 from pathlib import Path
 
-from ..benchmark.stages import bin_path as _bin, read_success as _read_success, run as _run
+from ..benchmark.stages import bin_path as _bin, read_success as _read_success, run as _run_stage
 from ..datasets.completeness import has_episodes
+from ..threads import stage_threads, thread_env
 from ._args import nonnegative_float, positive_int
 
 DEFAULT_SCENARIOS = ("flat_in_dist", "flat_ood", "tilted_30", "x90")
@@ -56,6 +57,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--force", action="store_true", help="redo stages whose outputs exist")
     p.set_defaults(func=run)
+
+
+def _run(cmd: list[str]) -> float:
+    """A stage as a subprocess with the intra-op threads chosen when it starts (``threads.py``)."""
+    return _run_stage(cmd, extra_env=thread_env(stage_threads()))
 
 
 def run(args: argparse.Namespace) -> int:

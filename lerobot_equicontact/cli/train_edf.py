@@ -34,7 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--source", choices=("sim", "synthetic"), default="sim",
                    help="'sim': MuJoCo env depth cameras (default); 'synthetic': analytic template clouds, no MuJoCo")
     p.add_argument("--init", default=None, help="start from this checkpoint folder or Hub repo id instead of a fresh model")
-    p.add_argument("--threads", type=positive_int, default=1, help="torch CPU threads (default 1)")
+    p.add_argument("--threads", type=positive_int, default=None,
+                   help="torch CPU threads (default: the cores idle when it starts, or OMP_NUM_THREADS; "
+                        "lerobot_equicontact/threads.py)")
     p.add_argument("--no-eval", action="store_true", help="skip the RMSE evaluation on the training scenes")
     p.set_defaults(func=run)
 
@@ -56,7 +58,10 @@ def run(args: argparse.Namespace) -> int:
     from lerobot_equicontact.reference.evaluation import COLUMNS, evaluate_provider, format_rmse_row
     from lerobot_equicontact.reference.scenes import simulated_scenes, synthetic_scenes
 
-    torch.set_num_threads(args.threads)
+    from lerobot_equicontact.threads import stage_threads
+
+    torch.set_num_threads(args.threads or stage_threads())
+    print(f"train-edf: {torch.get_num_threads()} torch thread(s)", flush=True)
     torch.manual_seed(args.seed)
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)

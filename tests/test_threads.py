@@ -1,0 +1,36 @@
+"""Intra-op threads chosen from the machine's load when a stage starts (``lerobot_equicontact.threads``)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+from lerobot_equicontact.threads import busy_cores, stage_threads, thread_env
+
+
+def test_idle_cores_become_threads(monkeypatch):
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    assert stage_threads(cpu_count=2, busy=0) == 2
+    assert stage_threads(cpu_count=2, busy=1) == 1
+    assert stage_threads(cpu_count=2, busy=7) == 1  # never 0
+    assert stage_threads(cpu_count=16, busy=3.4) == 13
+
+
+def test_the_users_omp_num_threads_wins(monkeypatch):
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    assert stage_threads(cpu_count=2, busy=2) == 3
+    monkeypatch.setenv("OMP_NUM_THREADS", "")
+    assert stage_threads(cpu_count=2, busy=0) == 2
+    assert thread_env(1) == {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def test_busy_processes_are_seen():
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        time.sleep(0.5)
+        assert busy_cores(samples=7) >= 2  # other tests may add load, never remove it
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
