@@ -26,7 +26,6 @@ from collections.abc import Callable
 #: (trigger module, our module that registers into the trigger's registry)
 REGISTRATIONS: list[tuple[str, str]] = [
     ("lerobot.policies", "lerobot_equicontact.policies.gcompact.configuration_gcompact"),
-    ("lerobot.optim.optimizers", "lerobot_equicontact.policies.gcompact.optim"),
     ("lerobot.envs.configs", "lerobot_equicontact.envs.configs"),
     ("gymnasium", "lerobot_equicontact.envs.registration"),
     ("lerobot.processor", "lerobot_equicontact.processors.steps"),

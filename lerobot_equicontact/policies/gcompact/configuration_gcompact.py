@@ -35,6 +35,8 @@ from lerobot.policies.act.configuration_act import ACTConfig
 from lerobot_equicontact.datasets import schema
 from lerobot_equicontact.errors import UserError
 
+from .optim import FusedAdamWConfig  # registers the optimizer type "adamw_fused" with LeRobot
+
 TASK_DIMS: dict[str, tuple[int, int]] = {
     # task: (observation.state dim, action dim) of the dataset / deployment features
     "insert": (schema.EE_STATE_DIM, schema.EE_ACTION_DIM),  # [GCEV, wrench] -> [p, rotvec, log10 gains]
@@ -264,8 +266,6 @@ class GCompactConfig(ACTConfig):
         preset = super().get_optimizer_preset()
         if not self.optimizer_fused:
             return preset
-        from .optim import FusedAdamWConfig
-
         return FusedAdamWConfig(**vars(preset))
 
     @property
