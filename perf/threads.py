@@ -9,7 +9,9 @@ optimizer preset) and reports the median step time. Thread policies:
 * ``all cores``: ``OMP_NUM_THREADS`` = the number of cores (torch's default; the demo's training
   stage before ``lerobot_equicontact.threads``);
 * ``stage_threads()``: what the demo, the benchmark and ``train-edf`` now choose when a stage
-  starts (the idle cores, at least one).
+  starts (the idle cores, at least one);
+* ``all cores, OMP_WAIT_POLICY=PASSIVE``: the alternative, OpenMP threads that sleep at barriers
+  instead of spinning.
 
 "beside a CPU hog": one ``while True: pass`` Python process runs during the measurement (started
 before the child, as "another job on the machine"). Prints a Markdown table.
@@ -44,9 +46,9 @@ print(json.dumps({{"threads": torch.get_num_threads(), "median_s": statistics.me
 """
 
 
-def measure(threads: int, steps: int) -> dict:
+def measure(threads: int, steps: int, extra_env: dict | None = None) -> dict:
     code = CHILD.format(perf=os.path.dirname(os.path.abspath(__file__)), steps=steps)
-    out = subprocess.run([sys.executable, "-c", code], env={**os.environ, **thread_env(threads)},
+    out = subprocess.run([sys.executable, "-c", code], env={**os.environ, **thread_env(threads), **(extra_env or {})},
                          capture_output=True, text=True, check=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
@@ -63,8 +65,9 @@ def main() -> None:
         try:
             if proc:
                 time.sleep(1.0)
-            for policy, threads in (("all cores", cores), ("stage_threads()", stage_threads())):
-                r = measure(threads, args.steps)
+            for policy, threads, extra in (("all cores", cores, None), ("stage_threads()", stage_threads(), None),
+                                           ("all cores, OMP_WAIT_POLICY=PASSIVE", cores, {"OMP_WAIT_POLICY": "PASSIVE"})):
+                r = measure(threads, args.steps, extra)
                 rows.append((policy, "beside a CPU hog" if hog else "alone", r["threads"], r["median_s"]))
                 print(rows[-1], flush=True, file=sys.stderr)
         finally:

@@ -41,11 +41,14 @@ TASK_DIMS: dict[str, tuple[int, int]] = {
     # task: (observation.state dim, action dim) of the dataset / deployment features
     "insert": (schema.EE_STATE_DIM, schema.EE_ACTION_DIM),  # [GCEV, wrench] -> [p, rotvec, log10 gains]
     "pick": (schema.EE_STATE_DIM, schema.EE_ACTION_DIM + 1),  # [GCEV, (wrench)] -> [p, rotvec, (log10 gains), gripper]
+    "screw": (schema.EE_STATE_DIM, schema.EE_ACTION_DIM),  # as insert: the rotation about the tool axis screws
+    "wipe": (schema.EE_STATE_DIM, schema.EE_ACTION_DIM),  # as insert: the board centre is the reference
 }
 #: how many leading entries of ``observation.state`` the network reads
-TASK_MODEL_STATE_DIM: dict[str, int] = {"insert": schema.EE_STATE_DIM, "pick": schema.REL_POSE_DIM}
+TASK_MODEL_STATE_DIM: dict[str, int] = {"insert": schema.EE_STATE_DIM, "pick": schema.REL_POSE_DIM,
+                                        "screw": schema.EE_STATE_DIM, "wipe": schema.EE_STATE_DIM}
 #: default ``prompt_set`` of each task (the prompts ``collect`` gives its episodes)
-TASK_PROMPT_SET: dict[str, str] = {"insert": "pih_place", "pick": "pih_pick"}
+TASK_PROMPT_SET: dict[str, str] = {"insert": "pih_place", "pick": "pih_pick", "screw": "screw", "wipe": "wipe"}
 #: the deprecated ``--policy.variant`` values -> ``--policy.task``
 _VARIANT_TO_TASK = {"place": "insert", "pick": "pick"}
 VISION_BACKBONES = ("resnet18", "resnet34", "resnet50", "clip_rn50")
@@ -60,6 +63,7 @@ class GCompactConfig(ACTConfig):
 
     Args:
         task: "insert" (PiH placing: state ``[GCEV, wrench]``, action ``[p, rotvec, log10 gains]``)
+            or "screw" / "wipe" (the same 12/12 features as insert, the task's prompt set),
             or "pick" (dataset state ``[GCEV, wrench]`` of which the network reads the GCEV only;
             action ``[p, rotvec, log10 gains, gripper]`` (13) with the gains replaced by
             ``fixed_gains`` at deployment).
@@ -318,7 +322,7 @@ class GCompactConfig(ACTConfig):
                 "record/convert the dataset with one image size for every camera."
             )
         state = self.robot_state_feature
-        expected_state = "[GCEV (6), wrench (6)]" + ("" if self.task == "insert" else ", of which the pick task reads the GCEV")
+        expected_state = "[GCEV (6), wrench (6)]" + (", of which the pick task reads the GCEV" if self.task == "pick" else "")
         if state is None:
             raise UserError(
                 f"G-CompACT needs `observation.state` = {expected_state} (an end-effector-frame dataset from "
@@ -333,7 +337,7 @@ class GCompactConfig(ACTConfig):
                 "source without observation.wrench) would disagree with it: record the wrench, or train another policy."
             )
         action = self.action_feature
-        expected_action = "[p, rotvec, log10 gains]" if self.task == "insert" else "[p, rotvec, log10 gains, gripper]"
+        expected_action = "[p, rotvec, log10 gains, gripper]" if self.task == "pick" else "[p, rotvec, log10 gains]"
         if action is None or tuple(action.shape) != (action_dim,):
             got = None if action is None else tuple(action.shape)
             raise UserError(

@@ -127,8 +127,8 @@ class GCompact(ACT):
         ACT runs its backbone once per camera; here the cameras' images (same shape) are stacked
         along the batch, run through the trunk together and split again, and ACT's camera loop then
         reads the ready feature maps (``FiLMedBackbone.passthrough``). Frozen batch norms make this
-        the same function, up to float rounding (tested); it saves a quarter of the trunk's
-        forward + backward time at batch 8 on CPU (``perf/train_speed.py``).
+        the same function, up to float rounding (tested). With the fused optimizer it makes a CPU training
+        step 0.68x ACT's at the CPU budget's sizes (the ablation rows of ``perf/policy_speed.py``).
         """
         if self.film is not None and self.backbone.modulation is None:
             raise RuntimeError(

@@ -3,8 +3,8 @@
 The update is AdamW's, unchanged (same hyper-parameters, same ``grad_clip_norm``); only the
 implementation differs: one fused kernel over all parameters instead of PyTorch's default
 per-tensor loop, which on a CPU is the slow path (``foreach`` is CUDA-only by default). Measured on
-the 2-core development CPU for G-CompACT's 13M parameters: 137 ms -> 21 ms per optimizer step
-(``perf/train_speed.py``), a fifth of a CPU training step at the CPU budget's sizes.
+the 2-core development CPU (``perf/train_profile.py``): 198 ms -> 18 ms per optimizer step for the
+CPU budget's 13 M parameters (two threads), 451 ms -> 89 ms for the paper-size 52 M (one thread).
 
 Devices without a fused kernel fall back to the ``foreach`` implementation (same math).
 """
