@@ -118,7 +118,7 @@ def test_config_rejects_bad_values():
     with pytest.raises(ValueError, match="vision_backbone"):
         tiny_config(vision_backbone="vit")
     with pytest.raises(ValueError, match="task"):
-        tiny_config(task="screw")
+        tiny_config(task="peel")
     with pytest.raises(NotImplementedError, match="n_action_steps"):
         tiny_config(n_action_steps=3)
     with pytest.raises(ValueError, match="prompt_set"):
