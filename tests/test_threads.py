@@ -25,12 +25,16 @@ def test_the_users_omp_num_threads_wins(monkeypatch):
     assert thread_env(1) == {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
+#: a busy process at the lowest priority that ends by itself: it never starves the other tests
+HOG = "import os, time\nos.nice(19)\nend = time.monotonic() + 4\nwhile time.monotonic() < end: pass"
+
+
 def test_busy_processes_are_seen():
-    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    hogs = [subprocess.Popen([sys.executable, "-c", HOG]) for _ in range(2)]
     try:
-        time.sleep(0.5)
+        time.sleep(1.0)
         assert busy_cores(samples=7) >= 2  # other tests may add load, never remove it
     finally:
         for h in hogs:
             h.kill()
-            h.wait()
+            h.wait(timeout=30)

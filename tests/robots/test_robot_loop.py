@@ -376,7 +376,7 @@ def save_tiny_ee_policy(directory: Path, step_x: float = 0.002, gripper: float |
     n_action = 12 if gripper is None else 13
     cfg = GCompactConfig(
         input_features=inputs, output_features={schema.ACTION: PolicyFeature(FeatureType.ACTION, (n_action,))},
-        variant="place" if gripper is None else "pick",
+        task="insert" if gripper is None else "pick",
         device="cpu", pretrained_backbone_weights=None, text_encoder=None, dim_model=32, n_heads=2,
         dim_feedforward=64, n_encoder_layers=1, n_vae_encoder_layers=1, latent_dim=4, chunk_size=5, n_action_steps=1,
     )
