@@ -26,13 +26,16 @@ def test_the_users_omp_num_threads_wins(monkeypatch):
 
 
 #: a busy process at the lowest priority that ends by itself: it never starves the other tests
-HOG = "import os, time\nos.nice(19)\nend = time.monotonic() + 4\nwhile time.monotonic() < end: pass"
+HOG = ("import os, sys, time\nos.nice(19)\nend = time.monotonic() + 6\nprint('spinning', flush=True)\n"
+       "while time.monotonic() < end: pass")
 
 
 def test_busy_processes_are_seen():
-    hogs = [subprocess.Popen([sys.executable, "-c", HOG]) for _ in range(2)]
+    hogs = [subprocess.Popen([sys.executable, "-c", HOG], stdout=subprocess.PIPE, text=True) for _ in range(2)]
     try:
-        time.sleep(1.0)
+        for h in hogs:  # both started (a loaded machine can take a while to start Python)
+            assert h.stdout.readline().strip() == "spinning"
+        time.sleep(0.2)
         assert busy_cores(samples=7) >= 2  # other tests may add load, never remove it
     finally:
         for h in hogs:
