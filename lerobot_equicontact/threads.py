@@ -23,12 +23,12 @@ import time
 THREAD_ENV_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
-def busy_cores(samples: int = 5, interval_s: float = 0.04) -> float:
+def busy_cores(samples: int = 5, interval_s: float = 0.04, stat_path: str = "/proc/stat") -> float:
     """Runnable processes other than this one, median of ``samples`` readings of ``/proc/stat``."""
     readings = []
     try:
         for i in range(samples):
-            with open("/proc/stat") as f:
+            with open(stat_path) as f:
                 for line in f:
                     if line.startswith("procs_running"):
                         readings.append(int(line.split()[1]) - 1)  # minus the reader itself

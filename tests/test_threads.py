@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-import time
-
 from lerobot_equicontact.threads import busy_cores, stage_threads, thread_env
 
 
@@ -25,19 +21,10 @@ def test_the_users_omp_num_threads_wins(monkeypatch):
     assert thread_env(1) == {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
-#: a busy process at the lowest priority that ends by itself: it never starves the other tests
-HOG = ("import os, sys, time\nos.nice(19)\nend = time.monotonic() + 6\nprint('spinning', flush=True)\n"
-       "while time.monotonic() < end: pass")
-
-
-def test_busy_processes_are_seen():
-    hogs = [subprocess.Popen([sys.executable, "-c", HOG], stdout=subprocess.PIPE, text=True) for _ in range(2)]
-    try:
-        for h in hogs:  # both started (a loaded machine can take a while to start Python)
-            assert h.stdout.readline().strip() == "spinning"
-        time.sleep(0.2)
-        assert busy_cores(samples=7) >= 2  # other tests may add load, never remove it
-    finally:
-        for h in hogs:
-            h.kill()
-            h.wait(timeout=30)
+def test_busy_cores_reads_procs_running_without_the_reader(tmp_path):
+    stat = tmp_path / "stat"
+    stat.write_text("cpu  1 2 3 4\nctxt 99\nprocs_running 4\nprocs_blocked 0\n")
+    assert busy_cores(samples=3, interval_s=0.0, stat_path=str(stat)) == 3
+    stat.write_text("procs_running 1\n")
+    assert busy_cores(samples=1, stat_path=str(stat)) == 0
+    assert busy_cores(samples=1, stat_path=str(tmp_path / "missing")) >= 0  # falls back to the load average
