@@ -19,6 +19,8 @@ SUBCOMMAND_MODULES: list[str] = [
     "lerobot_equicontact.cli.rollout",
     "lerobot_equicontact.cli.demo",
     "lerobot_equicontact.cli.train_edf",
+    "lerobot_equicontact.cli.train_localizer",
+    "lerobot_equicontact.cli.attach_localizer",
     "lerobot_equicontact.cli.benchmark",
 ]
 

@@ -114,6 +114,13 @@ class GCompactConfig(ACTConfig):
             ``p / scale``).
         aux_reference_rotation_scale_deg: degrees per unit of the auxiliary rot6d target (L1 loss on
             ``rot6d / radians(scale)``, a rot6d entry moves by about the angle in radians).
+        wrist_localizer: folder of a wrist localizer (``lerobot-equicontact train-localizer``), or
+            ``None`` (default). When set, the pre-processor gets the step
+            ``equicontact_wrist_reference_refiner`` (``policies/gcompact/refiner.py``) with the
+            localizer's weights, saved with the checkpoint: at deployment the wrist cameras' estimate
+            of the reference frame replaces the given (coarse) one in the GCEV, within a gate of
+            5 cm / 25 deg; training batches are untouched. ``lerobot-equicontact attach-localizer``
+            adds the step to a checkpoint trained without it (the weights of the policy unchanged).
         optimizer_fused: train with PyTorch's fused AdamW kernel (optimizer type ``adamw_fused``, the
             same update as ACT's ``adamw``; 6x cheaper optimizer steps on CPU). ``false``: ACT's ``adamw``.
         inference_backend: what runs the network in ``predict_action_chunk`` / ``select_action`` at
@@ -155,6 +162,8 @@ class GCompactConfig(ACTConfig):
     aux_reference_weight: float = 0.0
     aux_reference_position_scale: float = 0.005
     aux_reference_rotation_scale_deg: float = 5.0
+    # Wrist-camera refinement of the reference frame at deployment (None: the given frame is used as is).
+    wrist_localizer: str | None = None
     # Speed: the optimizer kernel at training, the runtime at inference (both exact up to rounding).
     optimizer_fused: bool = True
     inference_backend: str = "torch"

@@ -50,6 +50,7 @@ from .configuration_gcompact import GCompactConfig
 from .localization import AuxReferenceHead, aux_reference_loss
 from .processor_gcompact import policy_input_shapes
 from .text import TaskTextEmbedder
+from .refiner import new_episode
 from .vision import FiLM, FiLMedBackbone, fold_frozen_batchnorms, make_vision_trunk
 
 TASK_KEY = "task"
@@ -176,6 +177,12 @@ class GCompactPolicy(ACTPolicy):
         self._input_shapes = policy_input_shapes(config)
         self._aux_off_logged = False
         self.reset()
+
+    def reset(self) -> None:
+        """ACT's reset (action queue, temporal ensembler); also starts a new episode for the wrist
+        refiner's running correction (``refiner.new_episode``), which lives in the pre-processor."""
+        super().reset()
+        new_episode()
 
     @torch.no_grad()
     def optimize_for_inference(self) -> GCompactPolicy:

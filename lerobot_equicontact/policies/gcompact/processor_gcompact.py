@@ -4,6 +4,7 @@ Pre-processor::
 
     rename_observations_processor -> to_batch_processor
     -> equicontact/policy_input_check (state and camera shapes of ``input_features``, finite state)
+    -> equicontact_wrist_reference_refiner (only if ``config.wrist_localizer``; deployment only)
     -> equicontact/aux_reference_target (only if ``config.aux_reference_weight > 0``)
     -> equicontact/reference_noise (only if ``config.reference_noise``)
     -> device_processor -> normalizer_processor
@@ -53,6 +54,25 @@ def policy_input_shapes(config: GCompactConfig) -> dict[str, list[int]]:
     return shapes
 
 
+def make_refiner_step(localizer_dir: str, task: str, cameras: list[str]):
+    """The ``equicontact_wrist_reference_refiner`` step with the localizer saved in ``localizer_dir``,
+    checked against the policy's ``task`` and ``cameras``."""
+    from lerobot_equicontact.errors import UserError
+
+    from .localizer import load_localizer
+    from .refiner import WristReferenceRefinerStep
+
+    model = load_localizer(localizer_dir, "--policy.wrist_localizer")
+    if model.config.task != task:
+        raise UserError(f"--policy.wrist_localizer: {localizer_dir} estimates the {model.config.task!r} task's reference "
+                        f"frame, but the policy's task is {task!r}; train a localizer for that task or drop the option.")
+    missing = [c for c in model.config.cameras if c not in cameras]
+    if missing:
+        raise UserError(f"--policy.wrist_localizer: the localizer reads the cameras {list(model.config.cameras)}, the "
+                        f"policy has {list(cameras)}; record the missing {missing} or train the localizer on the policy's.")
+    return WristReferenceRefinerStep.from_localizer(model)
+
+
 def make_gcompact_pre_post_processors(
     config: GCompactConfig,
     dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
@@ -63,6 +83,8 @@ def make_gcompact_pre_post_processors(
     """The G-CompACT pre/post-processors (see module docstring) for ``config`` and ``dataset_stats``."""
     steps = make_default_policy_processor_steps(config, dataset_stats, normalizer_device=config.device)
     input_steps = [steps.rename_observations, steps.add_batch_dim, PolicyInputCheckStep(shapes=policy_input_shapes(config))]
+    if config.wrist_localizer:
+        input_steps.append(make_refiner_step(config.wrist_localizer, config.task, list(config.cameras)))
     if config.aux_reference_weight > 0:
         # Before the reference noise: the target is the recorded (clean) reference (training batches only).
         input_steps.append(AuxReferenceTargetStep(ee_pose_in_ref_key=schema.EE_POSE_IN_REF))
