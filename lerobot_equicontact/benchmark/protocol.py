@@ -11,11 +11,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import UserError
+from ..geometry.noise import PAPER_REFERENCE_NOISE
 
 #: Per-axis uniform reference noise whose RMS (a / sqrt(3)) is the middle of the paper's Diff-EDF
 #: RMSE range (Table "RMSE of Diff-EDF": 6-14 mm, 4-16 deg): a = 17.3 mm -> RMS 10 mm; 17.3 deg -> 10 deg.
 DIFFEDF_LIKE_POSITION_NOISE = 0.0173
 DIFFEDF_LIKE_ROTATION_NOISE_DEG = 17.3
+#: Issue #13's evaluation noise: the paper's training noise of its final place model, drawn per episode.
+PAPER_POSITION_NOISE = PAPER_REFERENCE_NOISE.position
+PAPER_ROTATION_NOISE_DEG = PAPER_REFERENCE_NOISE.rotation_deg
 
 
 @dataclass(frozen=True)
@@ -39,6 +43,9 @@ class Budget:
     #: on new ones) and the rows scored 8/20 and 12/20 instead of 17/20 (docs/results.md).
     edf_steps: int = 3000
     edf_scenes: int = 100
+    #: The wrist localizer of the "wrist cameras" rows (``train-localizer``): rendered frames and steps.
+    localizer_frames: int = 6000
+    localizer_steps: int = 2000
     note: str = ""
 
 
@@ -51,7 +58,7 @@ TINY_MODEL = {"dim_model": 32, "dim_feedforward": 64, "n_encoder_layers": 1, "n_
 
 BUDGETS: dict[str, Budget] = {
     "tiny": Budget(2, 2, 2, 1, 32, "floating", TINY_MODEL, episode_length=15, force_episodes=1, eval_batch_size=1,
-                   reference_noise=False, edf_steps=2, edf_scenes=2, note="smoke test only: the numbers mean nothing"),
+                   reference_noise=False, edf_steps=2, edf_scenes=2, localizer_frames=12, localizer_steps=2, note="smoke test only: the numbers mean nothing"),
     "small": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
                     reference_noise=False, note="the default: 44 min on a free 2-core CPU (--jobs 2), docs/results.md"),
     "full": Budget(100, 30000, 16, 20, 128, "arm", PAPER_MODEL, force_episodes=5, eval_batch_size=10,
@@ -62,17 +69,20 @@ DEFAULT_BUDGET = "small"
 
 @dataclass(frozen=True)
 class Method:
-    """A trained policy: which dataset view, which LeRobot policy type."""
+    """A trained policy: which dataset view, which LeRobot policy type; ``localizer_of``: not trained
+    itself but that method's checkpoint with the wrist localizer attached (``attach-localizer``)."""
 
     key: str
     policy_type: str
     view: str  # "ee" | "world_pose" | "world_pose_wrench"
+    localizer_of: str | None = None
 
 
 METHODS = {
     "act": Method("act", "act", "world_pose"),
     "compact": Method("compact", "act", "world_pose_wrench"),
     "equicontact": Method("equicontact", "gcompact", "ee"),
+    "equicontact_wrist": Method("equicontact_wrist", "gcompact", "ee", localizer_of="equicontact"),
 }
 
 
@@ -87,7 +97,7 @@ class Row:
     action: str
     scenario: str
     env_flags: tuple[str, ...]
-    table: str  # "benchmark" | "extreme"
+    table: str  # "benchmark" | "extreme" | "coarse" (issue #13: coarse reference frames, with/without the wrist localizer)
     paper: str = ""
 
     @property
@@ -102,6 +112,9 @@ SCENARIO_NAMES = {"flat_in_dist": "Flat platform (In-Dist.)", "flat_ood": "Flat 
 _NOISY = ("--env.policy_frame=ee", "--env.reference=noisy",
           f"--env.reference_position_noise={DIFFEDF_LIKE_POSITION_NOISE}",
           f"--env.reference_rotation_noise_deg={DIFFEDF_LIKE_ROTATION_NOISE_DEG}")
+_PAPER_NOISY = ("--env.policy_frame=ee", "--env.reference=noisy",
+                f"--env.reference_position_noise={PAPER_POSITION_NOISE}",
+                f"--env.reference_rotation_noise_deg={PAPER_ROTATION_NOISE_DEG}")
 _GT = ("--env.policy_frame=ee", "--env.reference=ground_truth")
 _REGISTRATION = ("--env.policy_frame=ee", "--env.reference=registration")
 #: The Diff-EDF rows get ``--env.reference=diffedf:<checkpoint of the train-edf stage>`` at run time.
@@ -134,10 +147,24 @@ ROWS: tuple[Row, ...] = (
     Row("equicontact_gt", "EquiContact (ground truth)", "equicontact", _EQ_OBS, _EQ_ACT, "y45", _GT, "extreme", "10 / 10"),
     Row("equicontact_gt", "EquiContact (ground truth)", "equicontact", _EQ_OBS, _EQ_ACT, "x90", _GT, "extreme", "9 / 10"),
     Row("equicontact_gt", "EquiContact (ground truth)", "equicontact", _EQ_OBS, _EQ_ACT, "x135", _GT, "extreme", "10 / 10"),
+    # Issue #13: coarse reference frames, the same policy without / with the wrist localizer.
+    *(Row("equicontact_paper_noise", "EquiContact (ground truth + paper's noise)", "equicontact", _EQ_OBS, _EQ_ACT,
+          s, _PAPER_NOISY, "coarse", "-") for s in ("flat_ood", "tilted_30")),
+    *(Row("equicontact_wrist_paper_noise", "EquiContact + wrist localizer (ground truth + paper's noise)",
+          "equicontact_wrist", _EQ_OBS, _EQ_ACT, s, _PAPER_NOISY, "coarse",
+          "20 / 20 (Diff-EDF)" if s == "flat_ood" else "19 / 20 (Diff-EDF)" if s == "tilted_30" else "-")
+      for s in ("flat_ood", "tilted_30", "y45", "x90", "x135")),
+    *(Row("equicontact_wrist_gt", "EquiContact + wrist localizer (exact ground truth)", "equicontact_wrist", _EQ_OBS,
+          _EQ_ACT, s, _GT, "coarse", "-") for s in ("flat_ood", "tilted_30")),
+    *(Row("equicontact_wrist_diffedf", "EquiContact + wrist localizer (Diff-EDF, full pipeline)", "equicontact_wrist",
+          _EQ_OBS, _EQ_ACT, s, _DIFFEDF, "coarse", "20 / 20" if s == "flat_ood" else "19 / 20") for s in ("flat_ood", "tilted_30")),
 )
 
-#: The rows whose reference frames come from the Diff-EDF checkpoint that ``train-edf`` trains in the run.
-DIFFEDF_ROW = "equicontact_diffedf"
+#: The rows whose reference frames come from a Diff-EDF checkpoint that ``train-edf`` trains in the run,
+#: and which one: "budget" (``Budget.edf_scenes`` scenes) or "paper" (the paper's 20 demonstrations,
+#: 10 flat + 10 tilted: a coarse estimator, the case the wrist localizer is for; issue #13).
+DIFFEDF_ROWS = {"equicontact_diffedf": "budget", "equicontact_wrist_diffedf": "paper"}
+PAPER_EDF_SCENES = 20
 
 #: Force-profile rollouts (paper Fig. force-profile comparison): row key -> env flags, on flat_in_dist.
 FORCE_ROWS = {

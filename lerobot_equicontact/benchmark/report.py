@@ -13,7 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from . import force_profile
-from .protocol import DIFFEDF_LIKE_POSITION_NOISE, DIFFEDF_LIKE_ROTATION_NOISE_DEG, SCENARIO_NAMES, Row
+from .protocol import (DIFFEDF_LIKE_POSITION_NOISE, DIFFEDF_LIKE_ROTATION_NOISE_DEG, PAPER_POSITION_NOISE,
+                       PAPER_ROTATION_NOISE_DEG, SCENARIO_NAMES, Row)
 
 
 @dataclass
@@ -102,6 +103,17 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_link: str |
                   "| Testing scenario | PiH success (sim, ours) | PiH success (paper, real) |", "|---|---:|---:|"]
         for r in ext:
             lines.append(f"| {SCENARIO_NAMES.get(r.row.scenario, r.row.scenario)} (`{r.row.scenario}`) | {r.successes} / {r.n} | {r.row.paper} |")
+    coarse = [r for r in results if r.row.table == "coarse"]
+    if coarse:
+        lines += ["", "## Table \"coarse reference frames\" (issue #13: the wrist cameras absorb the planner's error)", "",
+                  "The same G-CompACT checkpoint without and with the wrist localizer (`train-localizer`, attached by "
+                  "`attach-localizer`); reference = ground truth + the paper's noise (uniform +-"
+                  f"{PAPER_POSITION_NOISE * 1000:.0f} mm per axis, +-{PAPER_ROTATION_NOISE_DEG:.0f} deg per Euler angle, "
+                  "drawn once per episode), exact ground truth, or the Diff-EDF of this run.", "",
+                  "| Method | Test scenario | Success (sim, ours) | Success (paper, real) |", "|---|---|---:|---:|"]
+        for r in coarse:
+            lines.append(f"| {r.row.name} | {SCENARIO_NAMES.get(r.row.scenario, r.row.scenario)} (`{r.row.scenario}`) "
+                         f"| {r.successes} / {r.n} | {r.row.paper} |")
     if profiles:
         lines += ["", "## Force profiles (paper Fig. force-profile comparison)", "",
                   f"In-process rollouts on the flat platform (In-Dist.), seeds {plan.eval_seed}.."

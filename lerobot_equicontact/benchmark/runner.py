@@ -28,7 +28,7 @@ from pathlib import Path
 from ..datasets.completeness import has_episodes
 from ..threads import stage_threads, thread_env
 from .stages import bin_path, format_command, read_episodes, run_timed
-from .protocol import BUDGETS, DEFAULT_BUDGET, DIFFEDF_ROW, FORCE_ROWS, METHODS, Budget, Method, Row, select_rows
+from .protocol import BUDGETS, DEFAULT_BUDGET, DIFFEDF_ROWS, FORCE_ROWS, PAPER_EDF_SCENES, METHODS, Budget, Method, Row, select_rows
 
 #: Where data, checkpoints, evaluation outputs, logs and ``timings.json`` go (``--output-dir``).
 DEFAULT_OUTPUT_DIR = Path("outputs/benchmark")
@@ -98,14 +98,18 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
         timings_path.write_text(json.dumps(plan.timings, indent=2))
 
     methods = sorted({r.method for r in plan.rows})
+    methods = sorted(set(methods) | set(trained_methods(methods)))
     world = collect(plan)
     save_timings()
-    views = {m: view(plan, world, METHODS[m].view) for m in methods}
+    targets = {t: view(plan, world, t) for t in sorted({METHODS[m].view for m in methods})}
+    views = {m: targets[METHODS[m].view] for m in methods}
     save_timings()
     ckpts, eval_dirs = train_and_evaluate(plan, methods, views)
-    plan.commands += [train_cmd(plan, METHODS[m], views[m], plan.out / "train" / m) for m in methods]
-    if any(r.key == DIFFEDF_ROW for r in plan.rows):
-        plan.commands.append(train_edf_cmd(plan))
+    plan.commands += [train_cmd(plan, METHODS[m], views[m], plan.out / "train" / m) for m in trained_methods(methods)]
+    plan.commands += [train_edf_cmd(plan, kind) for kind in edf_kinds(plan)]
+    for m in methods:
+        if METHODS[m].localizer_of:
+            plan.commands += [train_localizer_cmd(plan), attach_cmd(plan, METHODS[m])]
     save_timings()
 
     from .report import EvalResult, write_outputs
@@ -152,12 +156,17 @@ def train_and_evaluate(plan: Plan, methods: list[str], views: dict[str, Path]) -
     from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(max_workers=plan.jobs) as pool:
-        trains = {m: pool.submit(train, plan, METHODS[m], views[m]) for m in methods}
-        edf = pool.submit(train_edf, plan) if any(r.key == DIFFEDF_ROW for r in plan.rows) else None
+        trains = {m: pool.submit(train, plan, METHODS[m], views[m]) for m in trained_methods(methods)}
+        edf = {kind: pool.submit(train_edf, plan, kind) for kind in edf_kinds(plan)}
+        needs_localizer = [m for m in methods if METHODS[m].localizer_of]
+        localizer = pool.submit(train_localizer, plan) if needs_localizer else None
+        for m in needs_localizer:  # a checkpoint of another method with the localizer attached: no training
+            base = trains[METHODS[m].localizer_of]
+            trains[m] = pool.submit(lambda m=m, base=base: attach(plan, METHODS[m], base.result(), localizer.result()))
 
         def evaluate_row(r: Row) -> Path:
-            if r.key == DIFFEDF_ROW:
-                edf.result()
+            if r.key in DIFFEDF_ROWS:
+                edf[DIFFEDF_ROWS[r.key]].result()
             return evaluate(plan, r, trains[r.method].result())
 
         evals = [pool.submit(evaluate_row, r) for r in plan.rows]
@@ -254,23 +263,72 @@ def train(plan: Plan, method: Method, dataset: Path) -> Path:
     return ckpt
 
 
-def edf_dir(plan: Plan) -> Path:
-    return plan.out / "train" / "diffedf"
+def edf_kinds(plan: Plan) -> list[str]:
+    """The Diff-EDF checkpoints the selected rows need (``protocol.DIFFEDF_ROWS``), in a fixed order."""
+    return sorted({DIFFEDF_ROWS[r.key] for r in plan.rows if r.key in DIFFEDF_ROWS})
 
 
-def train_edf_cmd(plan: Plan) -> list[str]:
-    return [bin_path("lerobot-equicontact"), "train-edf", "--output-dir", str(edf_dir(plan)),
-            "--num-scenes", str(plan.budget.edf_scenes), "--steps", str(plan.budget.edf_steps),
+def edf_scenes(plan: Plan, kind: str = "budget") -> int:
+    return plan.budget.edf_scenes if kind == "budget" else min(PAPER_EDF_SCENES, plan.budget.edf_scenes)
+
+
+def edf_dir(plan: Plan, kind: str = "budget") -> Path:
+    return plan.out / "train" / ("diffedf" if kind == "budget" else f"diffedf{edf_scenes(plan, kind)}")
+
+
+def train_edf_cmd(plan: Plan, kind: str = "budget") -> list[str]:
+    return [bin_path("lerobot-equicontact"), "train-edf", "--output-dir", str(edf_dir(plan, kind)),
+            "--num-scenes", str(edf_scenes(plan, kind)), "--steps", str(plan.budget.edf_steps),
             "--seed", str(plan.seed)]
 
 
-def train_edf(plan: Plan) -> Path:
-    """The Diff-EDF reference-frame estimator of the full-pipeline rows (``train-edf``)."""
-    out = edf_dir(plan)
+def train_edf(plan: Plan, kind: str = "budget") -> Path:
+    """A Diff-EDF reference-frame estimator of the full-pipeline rows (``train-edf``)."""
+    out = edf_dir(plan, kind)
     if not (out / "model.safetensors").exists():
         shutil.rmtree(out, ignore_errors=True)
-        stage(plan, "train diffedf", train_edf_cmd(plan))
+        stage(plan, f"train {out.name}", train_edf_cmd(plan, kind))
     return out
+
+
+def trained_methods(methods: list[str]) -> list[str]:
+    """The methods that ``lerobot-train`` trains for ``methods`` (a localizer method's base included)."""
+    out = {METHODS[m].localizer_of or m for m in methods}
+    return sorted(out)
+
+
+def localizer_dir(plan: Plan) -> Path:
+    return plan.out / "train" / "localizer"
+
+
+def train_localizer_cmd(plan: Plan) -> list[str]:
+    return [bin_path("lerobot-equicontact"), "train-localizer", "--output-dir", str(localizer_dir(plan)),
+            "--frames", str(plan.budget.localizer_frames), "--steps", str(plan.budget.localizer_steps),
+            "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed)]
+
+
+def train_localizer(plan: Plan) -> Path:
+    """The wrist localizer of the ``equicontact_wrist`` rows (``train-localizer``)."""
+    out = localizer_dir(plan)
+    if not (out / "model.safetensors").exists():
+        shutil.rmtree(out, ignore_errors=True)
+        stage(plan, "train localizer", train_localizer_cmd(plan))
+    return out
+
+
+def attach_cmd(plan: Plan, method: Method) -> list[str]:
+    base = plan.out / "train" / method.localizer_of / "checkpoints" / "last" / "pretrained_model"
+    return [bin_path("lerobot-equicontact"), "attach-localizer", "--policy", str(base), "--localizer",
+            str(localizer_dir(plan)), "--output-dir", str(plan.out / "train" / method.key / "pretrained_model")]
+
+
+def attach(plan: Plan, method: Method, base_ckpt: Path, localizer: Path) -> Path:
+    """``method.localizer_of``'s checkpoint with the wrist localizer attached (``attach-localizer``)."""
+    ckpt = plan.out / "train" / method.key / "pretrained_model"
+    if not (ckpt / "model.safetensors").exists():
+        shutil.rmtree(ckpt.parent, ignore_errors=True)
+        stage(plan, f"attach {method.key}", attach_cmd(plan, method))
+    return ckpt
 
 
 def env_kwargs(plan: Plan) -> dict:
@@ -284,7 +342,7 @@ def eval_cmd(plan: Plan, row: Row, ckpt: Path, eval_dir: Path) -> list[str]:
     env = [f"--env.{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in env_kwargs(plan).items()]
     return [bin_path("lerobot-eval"), f"--policy.path={ckpt}", f"--policy.device={plan.device}",
             "--env.type=equicontact_pih", f"--env.preset={row.scenario}", *env, *row.env_flags,
-            *([f"--env.reference=diffedf:{edf_dir(plan)}"] if row.key == DIFFEDF_ROW else []),
+            *([f"--env.reference=diffedf:{edf_dir(plan, DIFFEDF_ROWS[row.key])}"] if row.key in DIFFEDF_ROWS else []),
             f"--eval.n_episodes={plan.eval_episodes}",
             f"--eval.batch_size={min(plan.budget.eval_batch_size, plan.eval_episodes)}",
             f"--seed={plan.eval_seed}", f"--output_dir={eval_dir}"]

@@ -19,7 +19,7 @@ from ..benchmark.protocol import (  # noqa: F401  (re-exported: the names this m
     DEFAULT_BUDGET,
     DIFFEDF_LIKE_POSITION_NOISE,
     DIFFEDF_LIKE_ROTATION_NOISE_DEG,
-    DIFFEDF_ROW,
+    DIFFEDF_ROWS,
     FORCE_ROWS,
     METHODS,
     PAPER_MODEL,

@@ -167,3 +167,25 @@ def test_benchmark_perception_rows_run_the_full_pipeline(tmp_path):
     for key in ("equicontact_diffedf__flat_ood", "equicontact_registration__tilted_30"):
         info = json.loads((out / "eval" / key / "eval_info.json").read_text())
         assert info["overall"]["n_episodes"] == 1
+
+
+def test_benchmark_wrist_rows_train_the_localizer_and_attach_it(tmp_path):
+    """Issue #13's rows: ``train-localizer``, ``attach-localizer`` onto the EquiContact checkpoint (no second
+    training), the 20-scene Diff-EDF for the wrist full-pipeline row; tiny budget, the wiring only."""
+    from lerobot_equicontact.cli.main import main
+
+    out, results = tmp_path / "bench", tmp_path / "results"
+    rows = ["equicontact_wrist_paper_noise:flat_ood", "equicontact_wrist_diffedf:tilted_30", "equicontact_paper_noise:flat_ood"]
+    assert main(["benchmark", "--budget", "tiny", "--output-dir", str(out), "--results-dir", str(results),
+                 "--rows", *rows, "--eval-episodes", "1", "--no-force-profile", "--jobs", "1"]) == 0
+    wrist = out / "train" / "equicontact_wrist" / "pretrained_model"
+    base = out / "train" / "equicontact" / "checkpoints" / "last" / "pretrained_model"
+    assert (wrist / "model.safetensors").read_bytes() == (base / "model.safetensors").read_bytes()
+    assert "equicontact_wrist_reference_refiner" in (wrist / "policy_preprocessor.json").read_text()
+    assert "wrist_reference_refiner" not in (base / "policy_preprocessor.json").read_text()
+    assert not (out / "train" / "equicontact_wrist" / "checkpoints").exists()  # attached, not trained
+    report = (results / "results.md").read_text()
+    assert "coarse reference frames" in report and "train-localizer --output-dir train/localizer" in report
+    assert "attach-localizer --policy train/equicontact/checkpoints/last/pretrained_model" in report
+    assert "--env.reference=diffedf:train/diffedf2 " in report  # tiny budget: min(20, its 2 scenes)
+    assert "--env.reference_position_noise=0.02 --env.reference_rotation_noise_deg=8.0" in report

@@ -25,15 +25,17 @@ def test_every_row_names_a_known_method_and_scenario_preset():
         assert row.method in METHODS, row
         assert row.scenario in PRESETS, row
         assert row.scenario in protocol.SCENARIO_NAMES, row  # the report prints its name
-        assert row.table in ("benchmark", "extreme"), row
+        assert row.table in ("benchmark", "extreme", "coarse"), row
         assert row.paper, row  # the paper's number (or "-") sits next to ours
         assert all(f.startswith("--env.") for f in row.env_flags), row
     assert len({r.id for r in ROWS}) == len(ROWS), "row ids (key:scenario) must be unique: --rows selects by them"
-    assert protocol.DIFFEDF_ROW in {r.key for r in ROWS}
+    assert set(protocol.DIFFEDF_ROWS) <= {r.key for r in ROWS}
     for key, (name, method, overrides) in FORCE_ROWS.items():
         assert key in {r.key for r in ROWS} and method in METHODS and name and isinstance(overrides, dict)
     for method in METHODS.values():
         assert method.view in ("ee", "world_pose", "world_pose_wrench") and method.policy_type in ("act", "gcompact")
+        if method.localizer_of:  # a checkpoint of a trained gcompact method with the wrist localizer attached
+            assert METHODS[method.localizer_of].policy_type == "gcompact" and not METHODS[method.localizer_of].localizer_of
 
 
 def test_select_rows_keeps_the_order_asked_and_refuses_unknown_ids():

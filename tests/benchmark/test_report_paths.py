@@ -24,7 +24,7 @@ def test_report_commands_are_relative_to_the_output_dir(tmp_path):
     out = (tmp_path / "bench" / "out").resolve()
     plan = _plan(out)
     # The stages' commands as `benchmark` records them (the stages themselves are skipped: their outputs "exist").
-    for d in ["pih_world", *(f"pih_{m.view}" for m in bench.METHODS.values())]:
+    for d in ["pih_world", *sorted({f"pih_{m.view}" for m in bench.METHODS.values()})]:
         (out / "data" / d / "meta").mkdir(parents=True)
         (out / "data" / d / "meta" / "info.json").write_text("{}")
     world = bench._collect(plan)
