@@ -30,7 +30,6 @@ REGISTRATIONS: list[tuple[str, str]] = [
     ("gymnasium", "lerobot_equicontact.envs.registration"),
     ("lerobot.processor", "lerobot_equicontact.processors.steps"),
     ("lerobot.processor", "lerobot_equicontact.processors.robot_processors"),
-    ("lerobot.processor", "lerobot_equicontact.policies.gcompact.refiner"),
     ("lerobot.teleoperators", "lerobot_equicontact.teleop.config_keyboard"),
     ("lerobot.teleoperators", "lerobot_equicontact.teleop.config_spacemouse"),
     ("lerobot.robots", "lerobot_equicontact.robots.config_equicontact_sim"),
