@@ -45,6 +45,7 @@ from lerobot.lerobot_types import TransitionKey
 from lerobot.processor.pipeline import ProcessorStep, ProcessorStepRegistry
 
 from lerobot_equicontact import geometry as geo
+from lerobot_equicontact.geometry.rotations import _project_to_rotation  # SVD projection to SO(3), the chordal mean's last step
 from lerobot_equicontact.datasets import schema
 from lerobot_equicontact.processors import frames
 
@@ -65,14 +66,6 @@ _EPISODE = [0]
 def new_episode() -> None:
     """Start a new episode for every refiner step (called by ``GCompactPolicy.reset``)."""
     _EPISODE[0] += 1
-
-
-def _project_rotation(M: torch.Tensor) -> torch.Tensor:
-    """The rotation closest to ``M`` (..., 3, 3) in the Frobenius norm (chordal mean of summed rotations)."""
-    U, _, Vh = torch.linalg.svd(M)
-    d = torch.sign(torch.linalg.det(U @ Vh))
-    S = torch.diag_embed(torch.stack([torch.ones_like(d), torch.ones_like(d), d], -1))
-    return U @ S @ Vh
 
 
 @ProcessorStepRegistry.register(REGISTRY_NAME)
@@ -161,7 +154,7 @@ class WristReferenceRefinerStep(ProcessorStep):
         n = self._count.clamp(min=1).to(delta)[..., None]
         mean = torch.eye(4, dtype=delta.dtype).repeat(b, 1, 1)
         mean[..., :3, 3] = self._sum[..., :3, 3] / n
-        mean[..., :3, :3] = _project_rotation(self._sum[..., :3, :3] + (self._count == 0).to(delta)[..., None, None] * torch.eye(3, dtype=delta.dtype))
+        mean[..., :3, :3] = _project_to_rotation(self._sum[..., :3, :3] + (self._count == 0).to(delta)[..., None, None] * torch.eye(3, dtype=delta.dtype))
         return mean
 
     @staticmethod
