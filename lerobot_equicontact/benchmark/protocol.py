@@ -46,6 +46,8 @@ class Budget:
     #: The wrist localizer of the "wrist cameras" rows (``train-localizer``): rendered frames and steps.
     localizer_frames: int = 6000
     localizer_steps: int = 2000
+    #: the report's tables whose rows run when ``--rows`` is not given (:data:`TABLES`)
+    tables: tuple[str, ...] = ("benchmark", "extreme", "coarse")
     note: str = ""
 
 
@@ -60,11 +62,18 @@ BUDGETS: dict[str, Budget] = {
     "tiny": Budget(2, 2, 2, 1, 32, "floating", TINY_MODEL, episode_length=15, force_episodes=1, eval_batch_size=1,
                    reference_noise=False, edf_steps=2, edf_scenes=2, localizer_frames=12, localizer_steps=2, note="smoke test only: the numbers mean nothing"),
     "small": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
-                    reference_noise=False, note="the default: 44 min on a free 2-core CPU (--jobs 2), docs/results.md"),
+                    reference_noise=False, tables=("benchmark", "extreme"),
+                    note="the default: the paper's two tables on a 2-core CPU (docs/results.md states its time)"),
+    "medium": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
+                     reference_noise=False,
+                     note="small's recipe plus the coarse-reference-frame table (issue #13; docs/results.md states its time)"),
     "full": Budget(100, 30000, 16, 20, 128, "arm", PAPER_MODEL, force_episodes=5, eval_batch_size=10,
                    note="for a GPU machine (--device cuda): the 7-DoF arm, paper-size transformer"),
 }
 DEFAULT_BUDGET = "small"
+#: The report's tables: the paper's benchmark table, its extreme transformations, and the coarse
+#: reference frames with and without the wrist localizer (issue #13).
+TABLES = ("benchmark", "extreme", "coarse")
 
 
 @dataclass(frozen=True)
@@ -97,7 +106,7 @@ class Row:
     action: str
     scenario: str
     env_flags: tuple[str, ...]
-    table: str  # "benchmark" | "extreme" | "coarse" (issue #13: coarse reference frames, with/without the wrist localizer)
+    table: str  # one of TABLES
     paper: str = ""
 
     @property
@@ -156,6 +165,8 @@ ROWS: tuple[Row, ...] = (
       for s in ("flat_ood", "tilted_30", "y45", "x90", "x135")),
     *(Row("equicontact_wrist_gt", "EquiContact + wrist localizer (exact ground truth)", "equicontact_wrist", _EQ_OBS,
           _EQ_ACT, s, _GT, "coarse", "-") for s in ("flat_ood", "tilted_30")),
+    *(Row("equicontact_wrist_registration", "EquiContact + wrist localizer (point-cloud registration, full pipeline)",
+          "equicontact_wrist", _EQ_OBS, _EQ_ACT, s, _REGISTRATION, "coarse", "-") for s in ("flat_ood", "tilted_30")),
     *(Row("equicontact_wrist_diffedf", "EquiContact + wrist localizer (Diff-EDF, full pipeline)", "equicontact_wrist",
           _EQ_OBS, _EQ_ACT, s, _DIFFEDF, "coarse", "20 / 20" if s == "flat_ood" else "19 / 20") for s in ("flat_ood", "tilted_30")),
 )
@@ -174,10 +185,11 @@ FORCE_ROWS = {
 }
 
 
-def select_rows(ids: list[str] | None) -> list[Row]:
-    """The rows named ``key:scenario`` (all rows when ``ids`` is None); unknown ids are an error."""
+def select_rows(ids: list[str] | None, budget: Budget | None = None) -> list[Row]:
+    """The rows named ``key:scenario``; when ``ids`` is None, the rows of ``budget.tables`` (every row
+    without a budget). Unknown ids are an error."""
     if not ids:
-        return list(ROWS)
+        return [r for r in ROWS if budget is None or r.table in budget.tables]
     known = {r.id: r for r in ROWS}
     unknown = [i for i in ids if i not in known]
     if unknown:

@@ -68,8 +68,8 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
                   force_profile: bool = True, force: bool = False) -> Path:
     """Run every stage of the benchmark (resuming from the outputs that exist) and write the report.
 
-    ``None`` overrides take the budget's value; ``rows`` are ``key:scenario`` ids (all rows when
-    None; an unknown id is a :class:`~lerobot_equicontact.errors.UserError`). ``results_dir``
+    ``None`` overrides take the budget's value; ``rows`` are ``key:scenario`` ids (the rows of the
+    budget's tables when None; an unknown id is a :class:`~lerobot_equicontact.errors.UserError`). ``results_dir``
     defaults to :data:`DEFAULT_RESULTS_DIR`, ``report`` to ``<results_dir>/results.md``. Returns the
     report's path.
     """
@@ -82,7 +82,7 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
         episodes=episodes or b.episodes, train_steps=train_steps or b.train_steps,
         batch_size=batch_size or b.batch_size, eval_episodes=eval_episodes or b.eval_episodes,
         force_episodes=b.force_episodes if force_episodes is None else force_episodes,
-        rows=select_rows(rows), device=device, seed=seed, eval_seed=eval_seed,
+        rows=select_rows(rows, b), device=device, seed=seed, eval_seed=eval_seed,
         log=out / "logs", jobs=max(1, jobs),
     )
     if force:

@@ -53,14 +53,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--output-dir", type=Path, default=DEFAULT_OUTPUT_DIR, help="data, checkpoints, eval outputs")
     p.add_argument("--budget", choices=sorted(BUDGETS), default=DEFAULT_BUDGET,
-                   help="small (default, ~1 h on a 2-core CPU), full (GPU machine), tiny (smoke test)")
+                   help="small (default: the paper's two tables on a 2-core CPU), medium (small + the coarse-frame "
+                        "table), full (GPU machine), tiny (smoke test); docs/benchmarks.md")
     p.add_argument("--episodes", type=positive_int, default=None, help="override: expert demonstrations")
     p.add_argument("--train-steps", type=positive_int, default=None, help="override: optimisation steps (every method)")
     p.add_argument("--batch-size", type=positive_int, default=None, help="override: training batch size")
     p.add_argument("--eval-episodes", type=positive_int, default=None, help="override: evaluation episodes per row")
     p.add_argument("--force-episodes", type=positive_int, default=None, help="override: force-profile rollouts per method")
     p.add_argument("--rows", nargs="+", default=None, metavar="ROW:SCENARIO",
-                   help="evaluate only these rows (e.g. compact:flat_ood); default all: " + " ".join(r.id for r in ROWS))
+                   help="evaluate only these rows (e.g. compact:flat_ood); default: the rows of the budget's tables ("
+                        + ", ".join(f"{n}: {'+'.join(b.tables)}" for n, b in BUDGETS.items()) + "); ids: "
+                        + " ".join(r.id for r in ROWS))
     p.add_argument("--results-dir", type=Path, default=DEFAULT_RESULTS_DIR,
                    help=f"where the per-episode CSV, the force-profile CSV and PNG go (default {DEFAULT_RESULTS_DIR}/, "
                         "where the repository keeps the published run's)")

@@ -18,6 +18,7 @@ the frames also cover a policy that strays on its way down.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -73,11 +74,13 @@ def sample_view_pose(rng: np.random.Generator) -> np.ndarray:
 
 def render_wrist_frames(n: int, *, image_size: int = 64, seed: int = 0, kinds: tuple[str, ...] = SCENE_KINDS,
                         cameras: tuple[str, ...] = WRIST_CAMERAS, progress: bool = False,
-                        platform_poses: list[np.ndarray] | None = None) -> WristFrames:
+                        platform_poses: list[np.ndarray] | None = None,
+                        view_sampler: Callable[[np.random.Generator], np.ndarray] = sample_view_pose) -> WristFrames:
     """``n`` labelled frames of the floating gripper's wrist cameras (see the module docstring).
 
     ``platform_poses``: render around these platform poses (cycled) instead of random ``kinds``
-    scenes, e.g. the env's presets to measure the localizer where the policy is evaluated."""
+    scenes, e.g. the env's presets to measure the localizer where the policy is evaluated.
+    ``view_sampler``: draws the tool pose in the hole frame (default :func:`sample_view_pose`)."""
     if n < 1:
         raise UserError(f"frames: expected at least 1 frame, got {n}.")
     from .core import EquiContactEnv
@@ -100,7 +103,7 @@ def render_wrist_frames(n: int, *, image_size: int = 64, seed: int = 0, kinds: t
                 platform = random_scene_pose(rng, kinds[i % len(kinds)])
             else:
                 platform = np.asarray(platform_poses[i % len(platform_poses)], dtype=np.float64)
-            view = sample_view_pose(rng)
+            view = view_sampler(rng)
             try:
                 obs, _ = env.reset(seed=int(rng.integers(2**31)), options={"platform_pose": platform, "start_pose": view})
             except (UserError, ValueError):

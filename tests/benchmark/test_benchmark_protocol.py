@@ -25,7 +25,7 @@ def test_every_row_names_a_known_method_and_scenario_preset():
         assert row.method in METHODS, row
         assert row.scenario in PRESETS, row
         assert row.scenario in protocol.SCENARIO_NAMES, row  # the report prints its name
-        assert row.table in ("benchmark", "extreme", "coarse"), row
+        assert row.table in protocol.TABLES, row
         assert row.paper, row  # the paper's number (or "-") sits next to ours
         assert all(f.startswith("--env.") for f in row.env_flags), row
     assert len({r.id for r in ROWS}) == len(ROWS), "row ids (key:scenario) must be unique: --rows selects by them"
@@ -48,12 +48,29 @@ def test_select_rows_keeps_the_order_asked_and_refuses_unknown_ids():
         protocol.select_rows(["nope:flat_ood"])
 
 
+def test_without_rows_a_budget_runs_the_rows_of_its_tables():
+    """The default ``small`` runs the paper's two tables; ``medium`` adds issue #13's coarse-frame
+    table (the wrist-localizer rows and their ablation); explicit ``--rows`` ignore the budget."""
+    small = protocol.select_rows(None, BUDGETS["small"])
+    medium = protocol.select_rows(None, BUDGETS["medium"])
+    assert {r.table for r in small} == {"benchmark", "extreme"}
+    assert medium == list(ROWS) and {r.table for r in medium} == set(protocol.TABLES)
+    assert small == [r for r in medium if r.table != "coarse"]
+    assert not any(METHODS[r.method].localizer_of for r in small)  # small trains no localizer
+    assert protocol.select_rows(["equicontact_wrist_gt:flat_ood"], BUDGETS["small"])[0].table == "coarse"
+    for b in BUDGETS.values():
+        assert set(b.tables) <= set(protocol.TABLES) and b.tables
+    # medium is small's recipe: only the tables and the note differ
+    same = {f.name for f in dataclasses.fields(BUDGETS["small"])} - {"tables", "note"}
+    assert {k: getattr(BUDGETS["medium"], k) for k in same} == {k: getattr(BUDGETS["small"], k) for k in same}
+
+
 def test_every_budget_sets_every_field_and_the_same_transformer_fields():
     from lerobot.policies.act.configuration_act import ACTConfig
 
     from lerobot_equicontact.envs.validation import EMBODIMENTS
 
-    assert DEFAULT_BUDGET in BUDGETS and set(BUDGETS) == {"tiny", "small", "full"}
+    assert DEFAULT_BUDGET in BUDGETS and set(BUDGETS) == {"tiny", "small", "medium", "full"}
     act_fields = {f.name for f in dataclasses.fields(ACTConfig)}
     for name, b in BUDGETS.items():
         for f in dataclasses.fields(b):
