@@ -47,7 +47,7 @@ class Budget:
     localizer_frames: int = 6000
     localizer_steps: int = 2000
     #: the report's tables whose rows run when ``--rows`` is not given (:data:`TABLES`)
-    tables: tuple[str, ...] = ("benchmark", "extreme", "coarse")
+    tables: tuple[str, ...] = ("benchmark", "extreme", "coarse", "tasks")
     note: str = ""
 
 
@@ -65,26 +65,33 @@ BUDGETS: dict[str, Budget] = {
                     reference_noise=False, tables=("benchmark", "extreme"),
                     note="the default: the paper's two tables on a 2-core CPU (docs/results.md states its time)"),
     "medium": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
-                     reference_noise=False,
+                     reference_noise=False, tables=("benchmark", "extreme", "coarse"),
                      note="small's recipe plus the coarse-reference-frame table (issue #13; docs/results.md states its time)"),
     "full": Budget(100, 30000, 16, 20, 128, "arm", PAPER_MODEL, force_episodes=5, eval_batch_size=10,
                    note="for a GPU machine (--device cuda): the 7-DoF arm, paper-size transformer"),
 }
 DEFAULT_BUDGET = "small"
-#: The report's tables: the paper's benchmark table, its extreme transformations, and the coarse
-#: reference frames with and without the wrist localizer (issue #13).
-TABLES = ("benchmark", "extreme", "coarse")
+#: The report's tables: the paper's benchmark table, its extreme transformations, the coarse
+#: reference frames with and without the wrist localizer (issue #13), and the paper's additional
+#: tasks, screwing and wiping, on the moved and extreme platforms (issue #15).
+TABLES = ("benchmark", "extreme", "coarse", "tasks")
+#: The env tasks a benchmark method can be trained on (``--env.task`` / ``collect --task``) and the
+#: prefix of their datasets (``data/<prefix>_world``, ``data/<prefix>_<view>``; "pih" for insertion).
+TASK_DATA = {"insert": "pih", "screw": "screw", "wipe": "wipe"}
+TASK_NAMES = {"insert": "PiH", "screw": "Screwing", "wipe": "Wiping"}
 
 
 @dataclass(frozen=True)
 class Method:
-    """A trained policy: which dataset view, which LeRobot policy type; ``localizer_of``: not trained
-    itself but that method's checkpoint with the wrist localizer attached (``attach-localizer``)."""
+    """A trained policy: which dataset view, which LeRobot policy type, demonstrations of which task;
+    ``localizer_of``: not trained itself but that method's checkpoint with the wrist localizer
+    attached (``attach-localizer``)."""
 
     key: str
     policy_type: str
     view: str  # "ee" | "world_pose" | "world_pose_wrench"
     localizer_of: str | None = None
+    task: str = "insert"  # a key of TASK_DATA
 
 
 METHODS = {
@@ -92,6 +99,8 @@ METHODS = {
     "compact": Method("compact", "act", "world_pose_wrench"),
     "equicontact": Method("equicontact", "gcompact", "ee"),
     "equicontact_wrist": Method("equicontact_wrist", "gcompact", "ee", localizer_of="equicontact"),
+    **{f"{kind}_{task}": Method(f"{kind}_{task}", policy, view, task=task) for task in ("screw", "wipe")
+       for kind, policy, view in (("equicontact", "gcompact", "ee"), ("compact", "act", "world_pose_wrench"))},
 }
 
 
@@ -171,6 +180,19 @@ ROWS: tuple[Row, ...] = (
           _EQ_OBS, _EQ_ACT, s, _DIFFEDF, "coarse", "20 / 20" if s == "flat_ood" else "19 / 20") for s in ("flat_ood", "tilted_30")),
 )
 
+# Issue #15: screwing and wiping (the paper's Tables "additional tasks" and "extreme transformations",
+# ground-truth reference frames), with a CompACT row per task on the training pose and off it.
+_PAPER_TASKS = {"screw": {"flat_ood": "10 / 10", "tilted_30": "9 / 10", "y45": "4 / 10", "x90": "0 / 10", "x135": "2 / 10"},
+                "wipe": {"flat_ood": "10 / 10", "tilted_30": "10 / 10", "y45": "10 / 10", "x90": "0 / 5", "x135": "0 / 5"}}
+ROWS += tuple(
+    row for task in ("screw", "wipe") for row in (
+        *(Row(f"compact_{task}", f"CompACT ({TASK_NAMES[task]})", f"compact_{task}", "[World Pose, FT]", "[World Pose, Gains]",
+              s, ("--env.policy_frame=world_wrench", f"--env.task={task}"), "tasks", "-") for s in ("flat_in_dist", "flat_ood")),
+        *(Row(f"equicontact_{task}", f"EquiContact ({TASK_NAMES[task]}, exact ground truth)", f"equicontact_{task}", _EQ_OBS,
+              _EQ_ACT, s, (*_GT, f"--env.task={task}"), "tasks", p) for s, p in _PAPER_TASKS[task].items()),
+    )
+)
+
 #: The rows whose reference frames come from a Diff-EDF checkpoint that ``train-edf`` trains in the run,
 #: and which one: "budget" (``Budget.edf_scenes`` scenes) or "paper" (the paper's 20 demonstrations,
 #: 10 flat + 10 tilted: a coarse estimator, the case the wrist localizer is for; issue #13).
@@ -185,11 +207,16 @@ FORCE_ROWS = {
 }
 
 
-def select_rows(ids: list[str] | None, budget: Budget | None = None) -> list[Row]:
-    """The rows named ``key:scenario``; when ``ids`` is None, the rows of ``budget.tables`` (every row
-    without a budget). Unknown ids are an error."""
+def select_rows(ids: list[str] | None, budget: Budget | None = None, tables: list[str] | None = None) -> list[Row]:
+    """The rows named ``key:scenario``; when ``ids`` is None, the rows of ``tables``, else of
+    ``budget.tables`` (every row without either). Unknown ids or tables are an error."""
     if not ids:
-        return [r for r in ROWS if budget is None or r.table in budget.tables]
+        if tables:
+            unknown = [t for t in tables if t not in TABLES]
+            if unknown:
+                raise UserError(f"benchmark: --tables: unknown table(s) {unknown}; choose from {list(TABLES)}.")
+        wanted = tables or (budget.tables if budget is not None else TABLES)
+        return [r for r in ROWS if r.table in wanted]
     known = {r.id: r for r in ROWS}
     unknown = [i for i in ids if i not in known]
     if unknown:

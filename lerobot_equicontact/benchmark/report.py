@@ -14,7 +14,7 @@ from typing import Any
 
 from . import force_profile
 from .protocol import (DIFFEDF_LIKE_POSITION_NOISE, DIFFEDF_LIKE_ROTATION_NOISE_DEG, PAPER_POSITION_NOISE,
-                       PAPER_ROTATION_NOISE_DEG, SCENARIO_NAMES, Row)
+                       METHODS, PAPER_ROTATION_NOISE_DEG, SCENARIO_NAMES, TASK_NAMES, Row)
 
 
 @dataclass
@@ -114,6 +114,17 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_link: str |
         for r in coarse:
             lines.append(f"| {r.row.name} | {SCENARIO_NAMES.get(r.row.scenario, r.row.scenario)} (`{r.row.scenario}`) "
                          f"| {r.successes} / {r.n} | {r.row.paper} |")
+    tasks = [r for r in results if r.row.table == "tasks"]
+    if tasks:
+        lines += ["", "## Table \"additional tasks\" (issue #15: screwing and wiping, ground-truth reference frames)", "",
+                  "The paper's tables \"additional tasks\" (flat OOD, tilted 30) and \"extreme transformations\" (y45, x90, "
+                  "x135) for the two other tasks, each trained on its own demonstrations on the flat training pose; "
+                  "CompACT (world frame) on the training pose and off it.", "",
+                  "| Method | Task | Test scenario | Success (sim, ours) | Success (paper, real) |", "|---|---|---|---:|---:|"]
+        for r in tasks:
+            task = METHODS[r.row.method].task
+            lines.append(f"| {r.row.name} | {TASK_NAMES[task]} | {SCENARIO_NAMES.get(r.row.scenario, r.row.scenario)} "
+                         f"(`{r.row.scenario}`) | {r.successes} / {r.n} | {r.row.paper} |")
     if profiles:
         lines += ["", "## Force profiles (paper Fig. force-profile comparison)", "",
                   f"In-process rollouts on the flat platform (In-Dist.), seeds {plan.eval_seed}.."

@@ -1,7 +1,8 @@
 """The benchmark's stages, scheduled and executed: the protocol of :mod:`.protocol`, run.
 
 1. ``collect`` scripted-expert demonstrations on the fixed flat platform only (start poses
-   randomized): ONE world-frame dataset feeds every method;
+   randomized): ONE world-frame dataset per task (insertion; screwing and wiping for the "tasks"
+   table) feeds every method of that task;
 2. dataset views: ``convert --target ee`` (EquiContact), ``--target world_pose`` (ACT: world pose in,
    world pose out) and ``--target world_pose_wrench`` (CompACT: world pose + F/T in, world pose +
    gains out);
@@ -28,7 +29,8 @@ from pathlib import Path
 from ..datasets.completeness import has_episodes
 from ..threads import stage_threads, thread_env
 from .stages import bin_path, format_command, read_episodes, run_timed
-from .protocol import BUDGETS, DEFAULT_BUDGET, DIFFEDF_ROWS, FORCE_ROWS, PAPER_EDF_SCENES, METHODS, Budget, Method, Row, select_rows
+from .protocol import (BUDGETS, DEFAULT_BUDGET, DIFFEDF_ROWS, FORCE_ROWS, PAPER_EDF_SCENES, METHODS, TASK_DATA, Budget,
+                       Method, Row, select_rows)
 
 #: Where data, checkpoints, evaluation outputs, logs and ``timings.json`` go (``--output-dir``).
 DEFAULT_OUTPUT_DIR = Path("outputs/benchmark")
@@ -63,13 +65,13 @@ class Plan:
 def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_BUDGET, *,
                   episodes: int | None = None, train_steps: int | None = None, batch_size: int | None = None,
                   eval_episodes: int | None = None, force_episodes: int | None = None,
-                  rows: list[str] | None = None, results_dir: Path | None = None, report: Path | None = None,
+                  rows: list[str] | None = None, tables: list[str] | None = None, results_dir: Path | None = None, report: Path | None = None,
                   device: str = "cpu", seed: int = 0, eval_seed: int = 1000, jobs: int = 2,
                   force_profile: bool = True, force: bool = False) -> Path:
     """Run every stage of the benchmark (resuming from the outputs that exist) and write the report.
 
-    ``None`` overrides take the budget's value; ``rows`` are ``key:scenario`` ids (the rows of the
-    budget's tables when None; an unknown id is a :class:`~lerobot_equicontact.errors.UserError`). ``results_dir``
+    ``None`` overrides take the budget's value; ``rows`` are ``key:scenario`` ids (when None: the rows
+    of ``tables``, else of the budget's tables; an unknown id is a :class:`~lerobot_equicontact.errors.UserError`). ``results_dir``
     defaults to :data:`DEFAULT_RESULTS_DIR`, ``report`` to ``<results_dir>/results.md``. Returns the
     report's path.
     """
@@ -82,7 +84,7 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
         episodes=episodes or b.episodes, train_steps=train_steps or b.train_steps,
         batch_size=batch_size or b.batch_size, eval_episodes=eval_episodes or b.eval_episodes,
         force_episodes=b.force_episodes if force_episodes is None else force_episodes,
-        rows=select_rows(rows, b), device=device, seed=seed, eval_seed=eval_seed,
+        rows=select_rows(rows, b, tables), device=device, seed=seed, eval_seed=eval_seed,
         log=out / "logs", jobs=max(1, jobs),
     )
     if force:
@@ -99,10 +101,11 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
 
     methods = sorted({r.method for r in plan.rows})
     methods = sorted(set(methods) | set(trained_methods(methods)))
-    world = collect(plan)
+    worlds = {task: collect(plan, task) for task in sorted({METHODS[m].task for m in methods}, key=list(TASK_DATA).index)}
     save_timings()
-    targets = {t: view(plan, world, t) for t in sorted({METHODS[m].view for m in methods})}
-    views = {m: targets[METHODS[m].view] for m in methods}
+    targets = {(task, t): view(plan, worlds[task], t, task)
+               for task, t in sorted({(METHODS[m].task, METHODS[m].view) for m in methods}, key=lambda k: (list(TASK_DATA).index(k[0]), k[1]))}
+    views = {m: targets[(METHODS[m].task, METHODS[m].view)] for m in methods}
     save_timings()
     ckpts, eval_dirs = train_and_evaluate(plan, methods, views)
     plan.commands += [train_cmd(plan, METHODS[m], views[m], plan.out / "train" / m) for m in trained_methods(methods)]
@@ -197,24 +200,28 @@ def stage(plan: Plan, name: str, cmd: list[str] | None, fn=None) -> None:
     (plan.out / "timings.json").write_text(json.dumps(plan.timings, indent=2))
 
 
-def collect(plan: Plan) -> Path:
-    world = plan.out / "data" / "pih_world"
-    cmd = [bin_path("lerobot-equicontact"), "collect", "--output-repo-id", "local/pih_world", "--root", str(world),
+def collect(plan: Plan, task: str = "insert") -> Path:
+    """The task's world-frame demonstrations on the flat training platform (``collect``)."""
+    prefix = TASK_DATA[task]
+    world = plan.out / "data" / f"{prefix}_world"
+    cmd = [bin_path("lerobot-equicontact"), "collect", *([] if task == "insert" else ["--task", task]),
+           "--output-repo-id", f"local/{prefix}_world", "--root", str(world),
            "--episodes", str(plan.episodes), "--preset", "flat_in_dist", "--embodiment", plan.budget.embodiment,
            "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed)]
     plan.commands.append(cmd)
     if not has_episodes(world, plan.episodes):  # absent, or kept short by a stopped collect
         shutil.rmtree(world, ignore_errors=True)
         for target in ("ee", "world_pose", "world_pose_wrench"):  # views of the old data
-            shutil.rmtree(plan.out / "data" / f"pih_{target}", ignore_errors=True)
-        stage(plan, "collect", cmd)
+            shutil.rmtree(plan.out / "data" / f"{prefix}_{target}", ignore_errors=True)
+        stage(plan, "collect" if task == "insert" else f"collect {task}", cmd)
     return world
 
 
-def view(plan: Plan, world: Path, target: str) -> Path:
-    dst = plan.out / "data" / f"pih_{target}"
-    cmd = [bin_path("lerobot-equicontact"), "convert", "--repo-id", "local/pih_world", "--root", str(world),
-           "--output-repo-id", f"local/pih_{target}", "--output-root", str(dst), "--target", target]
+def view(plan: Plan, world: Path, target: str, task: str = "insert") -> Path:
+    prefix = TASK_DATA[task]
+    dst = plan.out / "data" / f"{prefix}_{target}"
+    cmd = [bin_path("lerobot-equicontact"), "convert", "--repo-id", f"local/{prefix}_world", "--root", str(world),
+           "--output-repo-id", f"local/{prefix}_{target}", "--output-root", str(dst), "--target", target]
     if (dst / "meta" / "info.json").exists():
         plan.commands.append(cmd)
         return dst
@@ -225,24 +232,27 @@ def view(plan: Plan, world: Path, target: str) -> Path:
         if target == "ee":
             from ..datasets.convert import convert_dataset
 
-            convert_dataset("local/pih_world", f"local/pih_{target}", root=world, output_root=dst, progress=False)
+            convert_dataset(f"local/{prefix}_world", f"local/{prefix}_{target}", root=world, output_root=dst, progress=False)
         else:
             from ..datasets.baselines import make_baseline_view
 
-            make_baseline_view(target, "local/pih_world", f"local/pih_{target}", root=world, output_root=dst)
+            make_baseline_view(target, f"local/{prefix}_world", f"local/{prefix}_{target}", root=world, output_root=dst)
 
     plan.commands.append(cmd)
-    stage(plan, f"convert {target}", None, convert)
+    stage(plan, f"convert {target}" if task == "insert" else f"convert {task} {target}", None, convert)
     return dst
 
 
 def train_cmd(plan: Plan, method: Method, dataset: Path, train_dir: Path) -> list[str]:
     m = plan.budget.model
-    cmd = [bin_path("lerobot-train"), f"--policy.type={method.policy_type}", f"--dataset.repo_id=local/pih_{method.view}",
+    cmd = [bin_path("lerobot-train"), f"--policy.type={method.policy_type}",
+           f"--dataset.repo_id=local/{TASK_DATA[method.task]}_{method.view}",
            f"--dataset.root={dataset}", f"--policy.device={plan.device}", "--policy.push_to_hub=false",
            "--policy.pretrained_backbone_weights=null"]
     if method.policy_type == "gcompact":
         cmd.append("--policy.text_encoder=null")
+        if method.task != "insert":
+            cmd.append(f"--policy.task={method.task}")  # the task's prompt set (same 12/12 features)
         if not plan.budget.reference_noise:
             cmd.append("--policy.reference_noise=false")
     cmd += [f"--policy.{k}={v}" for k, v in m.items()]

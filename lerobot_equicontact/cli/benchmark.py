@@ -26,6 +26,7 @@ from ..benchmark.protocol import (  # noqa: F401  (re-exported: the names this m
     ROWS,
     SCENARIO_NAMES,
     SMALL_MODEL,
+    TABLES,
     TINY_MODEL,
     Budget,
     Method,
@@ -64,6 +65,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="evaluate only these rows (e.g. compact:flat_ood); default: the rows of the budget's tables ("
                         + ", ".join(f"{n}: {'+'.join(b.tables)}" for n, b in BUDGETS.items()) + "); ids: "
                         + " ".join(r.id for r in ROWS))
+    p.add_argument("--tables", nargs="+", default=None, choices=TABLES, metavar="TABLE",
+                   help="without --rows: evaluate the rows of these tables instead of the budget's (" + ", ".join(TABLES) + ")")
     p.add_argument("--results-dir", type=Path, default=DEFAULT_RESULTS_DIR,
                    help=f"where the per-episode CSV, the force-profile CSV and PNG go (default {DEFAULT_RESULTS_DIR}/, "
                         "where the repository keeps the published run's)")
@@ -83,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     run_benchmark(
         args.output_dir, args.budget, episodes=args.episodes, train_steps=args.train_steps,
         batch_size=args.batch_size, eval_episodes=args.eval_episodes, force_episodes=args.force_episodes,
-        rows=args.rows, results_dir=args.results_dir, report=args.report, device=args.device, seed=args.seed,
+        rows=args.rows, tables=args.tables, results_dir=args.results_dir, report=args.report, device=args.device, seed=args.seed,
         eval_seed=args.eval_seed, jobs=args.jobs, force_profile=not args.no_force_profile, force=args.force,
     )
     return 0

@@ -189,3 +189,29 @@ def test_benchmark_wrist_rows_train_the_localizer_and_attach_it(tmp_path):
     assert "attach-localizer --policy train/equicontact/checkpoints/last/pretrained_model" in report
     assert "--env.reference=diffedf:train/diffedf2 " in report  # tiny budget: min(20, its 2 scenes)
     assert "--env.reference_position_noise=0.02 --env.reference_rotation_noise_deg=8.0" in report
+
+
+def test_benchmark_task_rows_collect_train_and_evaluate_each_task(tmp_path):
+    """Issue #15's rows: one world dataset per task (``collect --task``), its views, ``lerobot-train``
+    with the task's prompt set, ``lerobot-eval --env.task``; the tasks table of the report. Tiny budget:
+    the wiring only."""
+    from lerobot_equicontact.cli.main import main
+
+    out, results = tmp_path / "bench", tmp_path / "results"
+    # (a CompACT row is not in it: its 2-step world-pose model may send a degenerate rotation, which the env refuses)
+    rows = ["equicontact_wipe:tilted_30", "equicontact_screw:flat_ood"]
+    assert main(["benchmark", "--budget", "tiny", "--output-dir", str(out), "--results-dir", str(results),
+                 "--rows", *rows, "--eval-episodes", "1", "--no-force-profile", "--jobs", "1"]) == 0
+    assert not (out / "data" / "pih_world").exists()  # no insertion method was asked for
+    for task in ("wipe", "screw"):
+        assert (out / "data" / f"{task}_ee" / "meta" / "info.json").exists()
+        cfg = json.loads((out / "train" / f"equicontact_{task}" / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
+        assert cfg["type"] == "gcompact" and cfg["task"] == task
+    report = (results / "results.md").read_text()
+    assert "collect --task wipe --output-repo-id local/wipe_world" in report
+    assert "--dataset.repo_id=local/screw_ee" in report and "--policy.task=wipe" in report
+    assert "--env.task=screw" in report and "--env.task=wipe" in report
+    assert "additional tasks" in report and "| Wiping | Tilted platform (30 deg, OOD) (`tilted_30`) |" in report
+    with open(results / "per_episode.csv") as f:
+        got = [(r["row"], r["scenario"]) for r in csv.DictReader(f)]
+    assert got == [("equicontact_wipe", "tilted_30"), ("equicontact_screw", "flat_ood")]

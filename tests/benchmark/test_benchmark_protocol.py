@@ -28,12 +28,18 @@ def test_every_row_names_a_known_method_and_scenario_preset():
         assert row.table in protocol.TABLES, row
         assert row.paper, row  # the paper's number (or "-") sits next to ours
         assert all(f.startswith("--env.") for f in row.env_flags), row
+    for row in ROWS:  # a row evaluates its method's task: --env.task only and exactly where the method is not insertion
+        task = METHODS[row.method].task
+        flags = [f for f in row.env_flags if f.startswith("--env.task=")]
+        assert flags == ([] if task == "insert" else [f"--env.task={task}"]), row
+        assert (row.table == "tasks") == (task != "insert"), row
     assert len({r.id for r in ROWS}) == len(ROWS), "row ids (key:scenario) must be unique: --rows selects by them"
     assert set(protocol.DIFFEDF_ROWS) <= {r.key for r in ROWS}
     for key, (name, method, overrides) in FORCE_ROWS.items():
         assert key in {r.key for r in ROWS} and method in METHODS and name and isinstance(overrides, dict)
     for method in METHODS.values():
         assert method.view in ("ee", "world_pose", "world_pose_wrench") and method.policy_type in ("act", "gcompact")
+        assert method.task in protocol.TASK_DATA, method
         if method.localizer_of:  # a checkpoint of a trained gcompact method with the wrist localizer attached
             assert METHODS[method.localizer_of].policy_type == "gcompact" and not METHODS[method.localizer_of].localizer_of
 
@@ -49,17 +55,24 @@ def test_select_rows_keeps_the_order_asked_and_refuses_unknown_ids():
 
 
 def test_without_rows_a_budget_runs_the_rows_of_its_tables():
+    from lerobot_equicontact.errors import UserError
+
     """The default ``small`` runs the paper's two tables; ``medium`` adds issue #13's coarse-frame
     table (the wrist-localizer rows and their ablation); explicit ``--rows`` ignore the budget."""
     small = protocol.select_rows(None, BUDGETS["small"])
     medium = protocol.select_rows(None, BUDGETS["medium"])
     assert {r.table for r in small} == {"benchmark", "extreme"}
-    assert medium == list(ROWS) and {r.table for r in medium} == set(protocol.TABLES)
+    assert {r.table for r in medium} == {"benchmark", "extreme", "coarse"}
     assert small == [r for r in medium if r.table != "coarse"]
     assert not any(METHODS[r.method].localizer_of for r in small)  # small trains no localizer
     assert protocol.select_rows(["equicontact_wrist_gt:flat_ood"], BUDGETS["small"])[0].table == "coarse"
     for b in BUDGETS.values():
         assert set(b.tables) <= set(protocol.TABLES) and b.tables
+    # --tables picks whole tables whatever the budget; an unknown one is a one-line error
+    tasks = protocol.select_rows(None, BUDGETS["small"], ["tasks"])
+    assert tasks and {r.table for r in tasks} == {"tasks"} and {METHODS[r.method].task for r in tasks} == {"screw", "wipe"}
+    with pytest.raises(UserError, match=r"--tables: unknown table\(s\) \['nope'\]"):
+        protocol.select_rows(None, BUDGETS["small"], ["nope"])
     # medium is small's recipe: only the tables and the note differ
     same = {f.name for f in dataclasses.fields(BUDGETS["small"])} - {"tables", "note"}
     assert {k: getattr(BUDGETS["medium"], k) for k in same} == {k: getattr(BUDGETS["small"], k) for k in same}
