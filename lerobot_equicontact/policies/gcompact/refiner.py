@@ -45,7 +45,6 @@ from lerobot.lerobot_types import TransitionKey
 from lerobot.processor.pipeline import ProcessorStep, ProcessorStepRegistry
 
 from lerobot_equicontact import geometry as geo
-from lerobot_equicontact.geometry.rotations import _project_to_rotation  # SVD projection to SO(3), the chordal mean's last step
 from lerobot_equicontact.datasets import schema
 from lerobot_equicontact.processors import frames
 
@@ -154,7 +153,8 @@ class WristReferenceRefinerStep(ProcessorStep):
         n = self._count.clamp(min=1).to(delta)[..., None]
         mean = torch.eye(4, dtype=delta.dtype).repeat(b, 1, 1)
         mean[..., :3, 3] = self._sum[..., :3, 3] / n
-        mean[..., :3, :3] = _project_to_rotation(self._sum[..., :3, :3] + (self._count == 0).to(delta)[..., None, None] * torch.eye(3, dtype=delta.dtype))
+        mean[..., :3, :3] = geo.project_to_rotation(  # chordal mean: SVD projection of the summed rotations
+            self._sum[..., :3, :3] + (self._count == 0).to(delta)[..., None, None] * torch.eye(3, dtype=delta.dtype))
         return mean
 
     @staticmethod
