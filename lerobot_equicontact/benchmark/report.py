@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from . import force_profile
+from .stages import gcompact_backend
 from .protocol import (DIFFEDF_LIKE_POSITION_NOISE, DIFFEDF_LIKE_ROTATION_NOISE_DEG, PAPER_POSITION_NOISE,
                        METHODS, PAPER_ROTATION_NOISE_DEG, SCENARIO_NAMES, TASK_NAMES, Row)
 
@@ -150,7 +151,8 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_link: str |
                "untrained wrist cameras cannot replace the GCEV for the last millimetres, see docs/policy.md)."),
               f"* Evaluation: `lerobot-eval`, {plan.eval_episodes} episodes per row, episode i of every row uses env "
               f"seed {plan.eval_seed}+i (same platform poses and start poses across methods), "
-              f"`--env.clip_actions=true` for every method.",
+              f"`--env.clip_actions=true` for every method; G-CompACT's network runs on "
+              f"`--policy.inference_backend={gcompact_backend(plan.device)}` (LeRobot's ACT on PyTorch).",
               f"* Diff-EDF-like reference noise (rows \"ground truth + Diff-EDF-like noise\"): uniform per axis, "
               f"+-{DIFFEDF_LIKE_POSITION_NOISE * 1000:.1f} mm and +-{DIFFEDF_LIKE_ROTATION_NOISE_DEG:.1f} deg "
               "(per-axis RMS = a/sqrt(3) = 10 mm and 10 deg, the middle of the paper's Diff-EDF RMSE range "

@@ -28,7 +28,7 @@ from pathlib import Path
 
 from ..datasets.completeness import has_episodes
 from ..threads import stage_threads, thread_env
-from .stages import bin_path, format_command, read_episodes, run_timed
+from .stages import bin_path, format_command, gcompact_backend, read_episodes, run_timed
 from .protocol import (BUDGETS, DEFAULT_BUDGET, DIFFEDF_ROWS, FORCE_ROWS, PAPER_EDF_SCENES, METHODS, TASK_DATA, Budget,
                        Method, Row, select_rows)
 
@@ -350,7 +350,9 @@ def env_kwargs(plan: Plan) -> dict:
 
 def eval_cmd(plan: Plan, row: Row, ckpt: Path, eval_dir: Path) -> list[str]:
     env = [f"--env.{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in env_kwargs(plan).items()]
-    return [bin_path("lerobot-eval"), f"--policy.path={ckpt}", f"--policy.device={plan.device}",
+    backend = ([f"--policy.inference_backend={gcompact_backend(plan.device)}"]
+               if METHODS[row.method].policy_type == "gcompact" else [])
+    return [bin_path("lerobot-eval"), f"--policy.path={ckpt}", f"--policy.device={plan.device}", *backend,
             "--env.type=equicontact_pih", f"--env.preset={row.scenario}", *env, *row.env_flags,
             *([f"--env.reference=diffedf:{edf_dir(plan, DIFFEDF_ROWS[row.key])}"] if row.key in DIFFEDF_ROWS else []),
             f"--eval.n_episodes={plan.eval_episodes}",
