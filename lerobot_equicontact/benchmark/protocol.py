@@ -199,11 +199,15 @@ ROWS += tuple(
 DIFFEDF_ROWS = {"equicontact_diffedf": "budget", "equicontact_wrist_diffedf": "paper"}
 PAPER_EDF_SCENES = 20
 
-#: Force-profile rollouts (paper Fig. force-profile comparison): row key -> env flags, on flat_in_dist.
+#: Force-profile rollouts (paper Fig. force-profile comparison): key -> (name, method, env flags), on
+#: flat_in_dist; each runs when its method is trained in the run.
 FORCE_ROWS = {
     "act_w_gac": ("ACT w/ GAC", "act", {"controller": "gac", "action_type": "pose"}),
     "compact": ("CompACT", "compact", {"policy_frame": "world_wrench"}),
     "equicontact_gt": ("EquiContact", "equicontact", {"policy_frame": "ee", "reference": "ground_truth"}),
+    # issue #15: the wiping policy's pad force (EE-frame z = the board's normal while the pad is flat on it)
+    "equicontact_wipe": ("EquiContact (Wiping)", "equicontact_wipe",
+                         {"policy_frame": "ee", "reference": "ground_truth", "task": "wipe"}),
 }
 
 

@@ -32,16 +32,25 @@ class EvalResult:
     def n(self) -> int:
         return len(self.episodes)
 
+    @property
+    def mean_max_reward(self) -> float:
+        """Mean over episodes of the episode's largest reward (wiping: the final erased fraction)."""
+        values = [float(e.get("max_reward", float("nan"))) for e in self.episodes]
+        return sum(values) / len(values) if values else float("nan")
+
 
 def write_csv(results: list[EvalResult], path: Path) -> None:
-    """One line per evaluated episode: ``method, row, scenario, episode, seed, success``."""
+    """One line per evaluated episode: ``method, row, scenario, episode, seed, success, max_reward``
+    (the episode's largest reward: 1/0 like success for insertion and screwing, the final erased
+    fraction for wiping)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["method", "row", "scenario", "episode", "seed", "success"])
+        w.writerow(["method", "row", "scenario", "episode", "seed", "success", "max_reward"])
         for r in results:
             for e in r.episodes:
-                w.writerow([r.row.name, r.row.key, r.row.scenario, e["episode"], r.first_seed + int(e["episode"]), int(bool(e["success"]))])
+                w.writerow([r.row.name, r.row.key, r.row.scenario, e["episode"], r.first_seed + int(e["episode"]),
+                            int(bool(e["success"])), f"{float(e.get('max_reward', float('nan'))):.4f}"])
 
 
 def portable_command(cmd: list[str] | str, base: Path) -> str:
@@ -120,18 +129,22 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_link: str |
         lines += ["", "## Table \"additional tasks\" (issue #15: screwing and wiping, ground-truth reference frames)", "",
                   "The paper's tables \"additional tasks\" (flat OOD, tilted 30) and \"extreme transformations\" (y45, x90, "
                   "x135) for the two other tasks, each trained on its own demonstrations on the flat training pose; "
-                  "CompACT (world frame) on the training pose and off it.", "",
-                  "| Method | Task | Test scenario | Success (sim, ours) | Success (paper, real) |", "|---|---|---|---:|---:|"]
+                  "CompACT (world frame) on the training pose and off it. Erased: the wiping episodes' mean final "
+                  "erased fraction (success needs >= 90 % with the peak pad force <= 30 N).", "",
+                  "| Method | Task | Test scenario | Success (sim, ours) | Erased (mean) | Success (paper, real) |",
+                  "|---|---|---|---:|---:|---:|"]
         for r in tasks:
             task = METHODS[r.row.method].task
+            erased = f"{100 * r.mean_max_reward:.0f} %" if task == "wipe" else "-"
             lines.append(f"| {r.row.name} | {TASK_NAMES[task]} | {SCENARIO_NAMES.get(r.row.scenario, r.row.scenario)} "
-                         f"(`{r.row.scenario}`) | {r.successes} / {r.n} | {r.row.paper} |")
+                         f"(`{r.row.scenario}`) | {r.successes} / {r.n} | {erased} | {r.row.paper} |")
     if profiles:
         lines += ["", "## Force profiles (paper Fig. force-profile comparison)", "",
                   f"In-process rollouts on the flat platform (In-Dist.), seeds {plan.eval_seed}.."
-                  f"{plan.eval_seed + plan.force_episodes - 1}, EE-frame z force of the F/T reading at every 30 Hz step.", ""]
+                  f"{plan.eval_seed + plan.force_episodes - 1}, EE-frame z force of the F/T reading at every 30 Hz step "
+                  "(insertion: along the peg; wiping: the board's normal on the pad).", ""]
         if png_link:
-            lines += [f"![z force during insertion]({png_link})", ""]
+            lines += [f"![z force during contact]({png_link})", ""]
         lines += ["| Method | rollouts succeeded | peak abs(F_z) (N) | mean abs(F_z) in contact (N) |", "|---|---:|---:|---:|"]
         for key, prof in profiles.items():
             s = force_profile.summarize(prof)

@@ -77,7 +77,8 @@ def read_success(eval_dir: Path) -> tuple[int, int]:
 
 
 def read_episodes(eval_dir: Path) -> list[dict]:
-    """Per-episode rows ``{episode, seed, success, sum_reward}`` from ``eval_info.json``.
+    """Per-episode rows ``{episode, seed, success, sum_reward, max_reward}`` from ``eval_info.json``
+    (the wiping task's ``max_reward`` is the episode's final erased fraction).
 
     LeRobot 0.6.1 writes ``per_task[i].metrics.successes`` (one bool per episode, in rollout
     order); episode ``i`` of a run started with ``--seed=s`` used env seed ``s + i``.
@@ -86,13 +87,14 @@ def read_episodes(eval_dir: Path) -> list[dict]:
     rows: list[dict] = []
     for task in info.get("per_task", []):
         m = task["metrics"]
-        rewards = m.get("sum_rewards") or [float("nan")] * len(m["successes"])
-        for s, r in zip(m["successes"], rewards):
-            rows.append({"episode": len(rows), "success": bool(s), "sum_reward": float(r)})
+        nan = [float("nan")] * len(m["successes"])
+        for s, r, top in zip(m["successes"], m.get("sum_rewards") or nan, m.get("max_rewards") or nan):
+            rows.append({"episode": len(rows), "success": bool(s), "sum_reward": float(r), "max_reward": float(top)})
     if not rows and "per_episode" in info:
         for ep in info["per_episode"]:
             rows.append({"episode": int(ep["episode_ix"]), "success": bool(ep["success"]),
-                         "sum_reward": float(ep["sum_reward"]), "seed": ep.get("seed")})
+                         "sum_reward": float(ep["sum_reward"]), "max_reward": float(ep.get("max_reward", float("nan"))),
+                         "seed": ep.get("seed")})
     if not rows:
         raise ValueError(f"{eval_dir / 'eval_info.json'}: no per-episode successes found (not a lerobot-eval output?).")
     return rows

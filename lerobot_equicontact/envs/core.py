@@ -458,18 +458,22 @@ class EquiContactEnv(gym.Env):
             limit = int(self.spec.max_episode_steps)
         if unstable:
             success = False
-        truncated = (not success) and (not safety) and (not unstable) and self._steps >= limit
-        terminated = bool(success or safety or unstable)
+        failed = None if (success or safety or unstable) else self.task_impl.failure()
+        truncated = (not success) and (not safety) and (not unstable) and (failed is None) and self._steps >= limit
+        terminated = bool(success or safety or unstable or failed)
         reason = None
         if unstable:
             reason = "unstable"
         elif safety:
             reason = "safety_stop"
+        elif failed:
+            reason = failed
         elif truncated:
             reason = self.task_impl.truncation_reason()
         if terminated or truncated:
             self._needs_reset = True
-        return self._get_obs(), float(success), terminated, bool(truncated), self._info(reason, success, depth, lateral)
+        reward = 0.0 if unstable else self.task_impl.reward(success)
+        return self._get_obs(), reward, terminated, bool(truncated), self._info(reason, success, depth, lateral)
 
     def _instability_count(self) -> int:
         W = self._mj.mjtWarning

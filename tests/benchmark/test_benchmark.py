@@ -8,6 +8,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import csv  # noqa: E402
 import hashlib  # noqa: E402
 import json  # noqa: E402
+import re  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -155,7 +156,7 @@ def test_benchmark_perception_rows_run_the_full_pipeline(tmp_path):
     out, results = tmp_path / "bench", tmp_path / "results"
     rows = ["equicontact_diffedf:flat_ood", "equicontact_registration:tilted_30"]
     assert main(["benchmark", "--budget", "tiny", "--output-dir", str(out), "--results-dir", str(results),
-                 "--rows", *rows, "--eval-episodes", "1", "--no-force-profile", "--jobs", "1"]) == 0
+                 "--rows", *rows, "--eval-episodes", "1", "--jobs", "1"]) == 0
     edf = out / "train" / "diffedf"
     assert (edf / "model.safetensors").exists() and (edf / "config.json").exists()
     report = (results / "results.md").read_text()
@@ -177,7 +178,7 @@ def test_benchmark_wrist_rows_train_the_localizer_and_attach_it(tmp_path):
     out, results = tmp_path / "bench", tmp_path / "results"
     rows = ["equicontact_wrist_paper_noise:flat_ood", "equicontact_wrist_diffedf:tilted_30", "equicontact_paper_noise:flat_ood"]
     assert main(["benchmark", "--budget", "tiny", "--output-dir", str(out), "--results-dir", str(results),
-                 "--rows", *rows, "--eval-episodes", "1", "--no-force-profile", "--jobs", "1"]) == 0
+                 "--rows", *rows, "--eval-episodes", "1", "--jobs", "1"]) == 0
     wrist = out / "train" / "equicontact_wrist" / "pretrained_model"
     base = out / "train" / "equicontact" / "checkpoints" / "last" / "pretrained_model"
     assert (wrist / "model.safetensors").read_bytes() == (base / "model.safetensors").read_bytes()
@@ -201,7 +202,7 @@ def test_benchmark_task_rows_collect_train_and_evaluate_each_task(tmp_path):
     # (a CompACT row is not in it: its 2-step world-pose model may send a degenerate rotation, which the env refuses)
     rows = ["equicontact_wipe:tilted_30", "equicontact_screw:flat_ood"]
     assert main(["benchmark", "--budget", "tiny", "--output-dir", str(out), "--results-dir", str(results),
-                 "--rows", *rows, "--eval-episodes", "1", "--no-force-profile", "--jobs", "1"]) == 0
+                 "--rows", *rows, "--eval-episodes", "1", "--jobs", "1"]) == 0
     assert not (out / "data" / "pih_world").exists()  # no insertion method was asked for
     for task in ("wipe", "screw"):
         assert (out / "data" / f"{task}_ee" / "meta" / "info.json").exists()
@@ -211,7 +212,14 @@ def test_benchmark_task_rows_collect_train_and_evaluate_each_task(tmp_path):
     assert "collect --task wipe --output-repo-id local/wipe_world" in report
     assert "--dataset.repo_id=local/screw_ee" in report and "--policy.task=wipe" in report
     assert "--env.task=screw" in report and "--env.task=wipe" in report
-    assert "additional tasks" in report and "| Wiping | Tilted platform (30 deg, OOD) (`tilted_30`) |" in report
+    assert "additional tasks" in report
+    # wiping reports its final erased fraction (the episode's max reward), screwing has none
+    assert re.search(r"\| Wiping \| Tilted platform \(30 deg, OOD\) \(`tilted_30`\) \| [01] / 1 \| \d+ % \|", report), report
+    assert re.search(r"\| Screwing \| Flat platform \(OOD\) \(`flat_ood`\) \| [01] / 1 \| - \|", report), report
+    assert "--policy.inference_backend=onnxruntime" in report  # G-CompACT's rows on ONNX Runtime (the test extra has it)
+    # the force profile of the wiping policy (its method was trained in this run; the insertion ones were not)
+    assert "| EquiContact (Wiping) | " in report and "| EquiContact | " not in report
     with open(results / "per_episode.csv") as f:
-        got = [(r["row"], r["scenario"]) for r in csv.DictReader(f)]
-    assert got == [("equicontact_wipe", "tilted_30"), ("equicontact_screw", "flat_ood")]
+        got = [(r["row"], r["scenario"], float(r["max_reward"])) for r in csv.DictReader(f)]
+    assert [g[:2] for g in got] == [("equicontact_wipe", "tilted_30"), ("equicontact_screw", "flat_ood")]
+    assert 0.0 <= got[0][2] <= 1.0 and got[1][2] in (0.0, 1.0)

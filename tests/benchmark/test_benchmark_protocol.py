@@ -37,6 +37,7 @@ def test_every_row_names_a_known_method_and_scenario_preset():
     assert set(protocol.DIFFEDF_ROWS) <= {r.key for r in ROWS}
     for key, (name, method, overrides) in FORCE_ROWS.items():
         assert key in {r.key for r in ROWS} and method in METHODS and name and isinstance(overrides, dict)
+        assert overrides.get("task", "insert") == METHODS[method].task, key  # the env runs the method's own task
     for method in METHODS.values():
         assert method.view in ("ee", "world_pose", "world_pose_wrench") and method.policy_type in ("act", "gcompact")
         assert method.task in protocol.TASK_DATA, method
@@ -166,7 +167,7 @@ def test_the_benchmark_package_imports_no_cli_module_and_the_report_links_its_pn
     with open(results_dir / "per_episode.csv") as f:
         assert [(r["row"], r["seed"], r["success"]) for r in csv.DictReader(f)] == [("compact", "1000", "1"), ("compact", "1001", "0")]
     text = report.read_text()
-    links = re.findall(r"!\[z force during insertion\]\(([^)]+)\)", text)
+    links = re.findall(r"!\[z force during contact\]\(([^)]+)\)", text)
     assert len(links) == 1
     assert (report.parent / links[0]).resolve() == (results_dir / "force_profile.png").resolve()
     assert (results_dir / "force_profile.png").stat().st_size > 1000

@@ -120,7 +120,8 @@ def test_an_unturned_peg_rests_on_the_thread_start_and_a_tilted_one_cross_thread
         if term or trunc:
             break
     assert task.cross_threaded and not task.engaged and not info["is_success"]
-    assert task.truncation_reason() == "cross_threaded"
+    # seized for good: the episode ends at once (terminated, not truncated), saying why
+    assert term and not trunc and info["failure_reason"] == "cross_threaded" and task.truncation_reason() == "cross_threaded"
     assert abs(env.tip_in_platform()[0] - depth) < 5e-4  # seized: no advance
 
 
@@ -159,12 +160,16 @@ def test_a_timed_out_episode_names_why():
     for _ in range(30):
         _, _, term, trunc, info = env.step(_act(env, ALIGNED_START, GainMode.HIGH))
     assert trunc and info["failure_reason"] == "not_engaged"
-    # pressed onto the board beside the hole with HIGH gains, 8 cm deep: ~80 N, held
+    # pressed onto the board beside the hole with HIGH gains, 8 cm deep: ~80 N, held. Past the
+    # sustained-force limit success is impossible: the episode terminates there, before the limit
     env.reset(seed=0, options={"start_pose": geo.make_pose(np.eye(3), np.array([0.03, 0.0, -0.01]))})
     for k in range(30):
-        _, _, term, trunc, info = env.step(_act(env, geo.make_pose(np.eye(3), np.array([0.03, 0.0, min(0.08, -0.01 + 0.1 * k / 30)])),
-                                                GainMode.HIGH))
-    assert trunc and info["failure_reason"] == "over_force" and info["peak_sustained_wrist_force"] > 50.0
+        _, reward, term, trunc, info = env.step(_act(env, geo.make_pose(np.eye(3), np.array([0.03, 0.0, min(0.08, -0.01 + 0.1 * k / 30)])),
+                                                     GainMode.HIGH))
+        if term or trunc:
+            break
+    assert term and not trunc and k < 29 and reward == 0.0
+    assert info["failure_reason"] == "over_force" and info["peak_sustained_wrist_force"] > 50.0
     env.close()
 
 

@@ -50,14 +50,15 @@ def _act(env, xyz, mode):
 
 def _pass_over_the_line(env, push, mode):
     """Press ``push`` below the surface at x = -6 cm, then slide to x = +6 cm at 4 cm/s; returns the
-    pad normal forces (N) over the line (|x| <= 4 cm)."""
+    pad normal forces (N) over the line (|x| <= 4 cm). Every step's reward is the erased fraction."""
     env.reset(seed=0, options={"start_pose": START, "marker_line": LINE})
     forces = []
     for k in range(30):  # press
         env.step(_act(env, [-0.06, 0.0, min(-0.01 + 0.03 * k / 30, push)], mode))
     for k in range(90):
         x = -0.06 + 0.04 * k / 30
-        _, _, term, trunc, info = env.step(_act(env, [x, 0.0, push], mode))
+        _, reward, term, trunc, info = env.step(_act(env, [x, 0.0, push], mode))
+        assert reward == pytest.approx(info["erased_fraction"])
         if abs(env.ee_pose_in_platform()[0, 3]) <= 0.04:
             forces.append(info["pad_normal_force"])
         if term or trunc:
@@ -113,7 +114,11 @@ def test_pressing_too_hard_fails_with_over_force():
     env.reset(seed=0, options={"start_pose": START, "marker_line": LINE})
     for k in range(40):  # HIGH gains 4 cm below the surface beside the line: ~40 N
         _, _, term, trunc, info = env.step(_act(env, [-0.06, 0.0, min(-0.01 + 0.05 * k / 30, 0.04)], GainMode.HIGH))
-    assert trunc and info["failure_reason"] == "over_force" and info["peak_normal_force"] > 30.0
+        if term or trunc:
+            break
+    # past the force limit success is impossible: terminated at once, not at the time limit
+    assert term and not trunc and k < 39
+    assert info["failure_reason"] == "over_force" and info["peak_normal_force"] > 30.0
     env.close()
 
 

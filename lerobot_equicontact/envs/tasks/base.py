@@ -124,6 +124,18 @@ class Task:
         """The failure reason of an episode that reached the time limit."""
         return "timeout"
 
+    def failure(self) -> str | None:
+        """The failure reason once the episode can no longer succeed (checked every step after
+        :meth:`success_condition`; the episode then terminates at once), else None. Only states
+        that provably rule success out (a permanent weld, a peak past its limit): an episode that
+        might still recover runs to the time limit."""
+        return None
+
+    def reward(self, success: bool) -> float:
+        """This step's reward (after :meth:`success_condition`): 1 on the step the episode succeeds,
+        else 0. LeRobot's ``lerobot-eval`` reports its per-episode sum and maximum."""
+        return float(success)
+
     # ------------------------------------------------------------------ observation / info
     def observation(self) -> dict[str, np.ndarray]:
         return {}

@@ -307,6 +307,16 @@ class ScrewTask(Task):
         self.update()
         return self.engaged and not self.cross_threaded and self.turns() >= SUCCESS_TURNS and self.within_limits()
 
+    def failure(self) -> str | None:
+        # the jam weld is permanent and both limits bound episode maxima (never decreasing)
+        if self.cross_threaded:
+            return "cross_threaded"
+        if self.sustained_force > FORCE_LIMIT:
+            return "over_force"
+        if self.peak_torque > TORQUE_LIMIT:
+            return "over_torque"
+        return None
+
     def truncation_reason(self) -> str:
         if self.cross_threaded:
             return "cross_threaded"

@@ -20,7 +20,8 @@ wrist cameras see.
 
 Reference frame: the **board centre** (the platform pose). Success: at least ``SUCCESS_FRACTION``
 of the segments erased and the episode's peak pad normal force ``<= FORCE_LIMIT``, held for the
-core's success hold. Extra observation ``erased_fraction`` (1). A timed-out episode is
+core's success hold. Extra observation ``erased_fraction`` (1); the reward is the erased fraction
+(so ``lerobot-eval``'s ``max_reward`` of an episode is its final erased fraction). A timed-out episode is
 ``over_force`` (the peak exceeded the limit), ``incomplete`` (some ink erased) or ``timeout``.
 """
 
@@ -223,6 +224,15 @@ class WipeTask(Task):
     def success_condition(self) -> bool:
         self.update()
         return self.erased_fraction() >= SUCCESS_FRACTION and self.peak_force <= FORCE_LIMIT
+
+    def failure(self) -> str | None:
+        # success needs the episode's peak force <= FORCE_LIMIT, and the peak never decreases
+        return "over_force" if self.peak_force > FORCE_LIMIT else None
+
+    def reward(self, success: bool) -> float:
+        """The erased fraction so far (dense and non-decreasing): ``lerobot-eval``'s per-episode
+        ``max_reward`` is the episode's final erased fraction."""
+        return self.erased_fraction()
 
     def truncation_reason(self) -> str:
         if self.peak_force > FORCE_LIMIT:
