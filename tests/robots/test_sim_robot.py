@@ -212,3 +212,38 @@ def test_interrupted_recording_keeps_saved_episodes_loadable(tmp_path):
     assert info["total_episodes"] == 1 and info["total_frames"] == ds.num_frames
     ds[ds.num_frames - 1]  # last frame decodes (data + video)
     assert not (root / "images").exists() or not any((root / "images").rglob("*.png"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", ["screw", "wipe"])
+def test_lerobot_record_of_screwing_and_wiping_gives_their_collect_schema(tmp_path, task):
+    """Issue #15: ``lerobot-record --robot.task=screw|wipe`` with the SpaceMouse (replayed) records the
+    world-frame dataset of ``collect --task``, feature for feature; the gain-mode button works as for
+    insertion, and ``convert`` takes the recording as it is."""
+    if not LEROBOT_RECORD.exists():
+        pytest.skip("lerobot-record script not installed next to the interpreter")
+    root = tmp_path / "rec"
+    replay = replay_file(tmp_path / "r.jsonl", press_at=5)  # early: a loaded machine records fewer than 60 frames in 2 s
+    cmd = [c.replace("insert the peg", f"{task} demo") for c in _record_cmd(root, replay, 1, 2)]
+    proc = subprocess.run([*cmd, f"--robot.task={task}"], env=_env(tmp_path), capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    from lerobot.datasets import LeRobotDataset
+
+    ds = LeRobotDataset("local/teleop_test", root=root)
+    assert ds.num_episodes == 1 and 10 <= ds.num_frames <= 61 and ds[0]["task"] == f"{task} demo"
+    actions = np.stack([ds[i]["action"].numpy() for i in range(ds.num_frames)])
+    np.testing.assert_allclose(actions[0, 9:], gains_for(GainMode.HIGH))  # LEFT at tick 5: HIGH -> CONTACT
+    np.testing.assert_allclose(actions[-1, 9:], gains_for(GainMode.CONTACT))
+
+    from lerobot_equicontact.cli.main import main
+
+    collected = tmp_path / "collected"
+    assert main(["collect", "--task", task, "--output-repo-id", "local/collected", "--root", str(collected),
+                 "--episodes", "1", "--embodiment", "floating", "--image-size", "32", "--max-episode-steps", "300"]) == 0
+    rec_info = json.loads((root / "meta" / "info.json").read_text())
+    col_info = json.loads((collected / "meta" / "info.json").read_text())
+    assert rec_info["features"] == col_info["features"]
+    ee = tmp_path / "rec_ee"
+    assert main(["convert", "--repo-id", "local/teleop_test", "--root", str(root), "--output-repo-id", "local/rec_ee",
+                 "--output-root", str(ee)]) == 0
+    assert LeRobotDataset("local/rec_ee", root=ee).num_frames == ds.num_frames
