@@ -102,8 +102,8 @@ def read_episodes(eval_dir: Path) -> list[dict]:
 
 def gcompact_backend(device: str) -> str:
     """What runs G-CompACT's network in the evaluations: ONNX Runtime on the CPU when it is installed
-    (the ``fast`` extra; the same actions to ~1e-6, about 0.6x the CPU time per step at the CPU
-    budgets' sizes, docs/benchmarks.md), PyTorch otherwise. LeRobot's ACT baselines always run PyTorch."""
+    (the ``fast`` extra; the same actions to ~1e-6, the network in about 0.6x and an env step in about
+    0.8x the time at the CPU budgets' sizes, docs/benchmarks.md), PyTorch otherwise. LeRobot's ACT baselines always run PyTorch."""
     import importlib.util
 
     return "onnxruntime" if device == "cpu" and importlib.util.find_spec("onnxruntime") else "torch"

@@ -318,13 +318,7 @@ class ScrewTask(Task):
         return None
 
     def truncation_reason(self) -> str:
-        if self.cross_threaded:
-            return "cross_threaded"
-        if self.sustained_force > FORCE_LIMIT:
-            return "over_force"
-        if self.peak_torque > TORQUE_LIMIT:
-            return "over_torque"
-        return "timeout" if self.engaged else "not_engaged"
+        return self.failure() or ("timeout" if self.engaged else "not_engaged")
 
     def info(self) -> dict:
         return {

@@ -235,9 +235,7 @@ class WipeTask(Task):
         return self.erased_fraction()
 
     def truncation_reason(self) -> str:
-        if self.peak_force > FORCE_LIMIT:
-            return "over_force"
-        return "incomplete" if self.erased.any() else "timeout"
+        return self.failure() or ("incomplete" if self.erased.any() else "timeout")
 
     def observation(self) -> dict[str, np.ndarray]:
         return {"erased_fraction": np.array([self.erased_fraction()], dtype=np.float32)}
