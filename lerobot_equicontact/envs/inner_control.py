@@ -24,10 +24,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dgesv as _gesv
 
 from .. import geometry as geo
 
 _FULLM_NEEDS_QM: bool | None = None
+_EYE6 = np.eye(6)
 
 
 def full_inertia(mujoco, model, data, out: np.ndarray) -> np.ndarray:
@@ -70,7 +72,9 @@ class OperationalSpaceController:
         self._jacdot = np.zeros((6, nv))
         self._body_id = int(model.site_bodyid[self.site_id])
         self._M = np.zeros((nv, nv))
-        self._eye = np.eye(nv)
+        self._MinvJ = np.zeros((6, nv))
+        self._e = np.zeros(6)
+        self._shaping_isotropic: tuple | None = None
         self.q0 = np.zeros(model.nq)
         g = self.gains
         self._kp = np.array([g.kp_pos] * 3 + [g.kp_rot] * 3)
@@ -80,7 +84,6 @@ class OperationalSpaceController:
         self.qpos_index = None if qpos_index is None else np.asarray(qpos_index, dtype=np.int64)
         if self.dofs is not None:
             self.q0 = np.zeros(len(self.qpos_index) if self.qpos_index is not None else model.nq)
-            self._eye_r = np.eye(len(self.dofs))
         #: desired task-space inverse inertia ``Lambda_d^-1`` (6 x 6, TCP frame) for inertia shaping (set
         #: by the arm, see ``ArmEmbodiment.TASK_INERTIA_INV``), or ``None`` (the floating tool): with it an
         #: external wrench accelerates the TCP by ``Lambda_d^-1 F_ext`` in every configuration instead of
@@ -101,58 +104,85 @@ class OperationalSpaceController:
     def torques(self, data, g_target: np.ndarray, twist_ff_world: np.ndarray | None = None) -> np.ndarray:
         """Joint torques tracking ``g_target`` (with the feed-forward world twist, if given).
 
-        With ``dofs`` set (e.g. a gripper or a free peg share the model) the same law runs on the
-        robot's block of the Jacobian and mass matrix, and the other dofs get no torque from here.
+        Called after ``mj_step1`` or ``mj_forward`` (the Jacobians, ``qfrc_bias`` and the factorization of
+        ``M(q)`` must be those of ``data.qpos``). With ``dofs`` set (e.g. a gripper or a free peg share the
+        model) the same law runs on the robot's block of the Jacobian and mass matrix, and the other dofs
+        get no torque from here.
         """
         mj, m = self.mj, self.model
-        mj.mj_jacSite(m, data, self._jac[:3], self._jac[3:], self.site_id)
-        full_inertia(mj, m, data, self._M)
-        mj.mj_jacDot(m, data, self._jacdot[:3], self._jacdot[3:], data.site_xpos[self.site_id], self._body_id)
+        jac, jacdot = self._jac, self._jacdot
+        mj.mj_jacSite(m, data, jac[:3], jac[3:], self.site_id)
+        mj.mj_jacDot(m, data, jacdot[:3], jacdot[3:], data.site_xpos[self.site_id], self._body_id)
         if self.dofs is None:
-            J, M, Jdot, qvel = self._jac, self._M, self._jacdot, data.qvel
-            bias, passive, q, eye = data.qfrc_bias, data.qfrc_passive, data.qpos, self._eye
+            J, Jdot, qvel = jac, jacdot, data.qvel
+            bias, passive, q = data.qfrc_bias, data.qfrc_passive, data.qpos
             tau_ext = data.qfrc_constraint
+            # (M^-1 J^T)^T from the sparse factorization of M(q) that mj_step1 / mj_forward computed
+            mj.mj_solveM(m, data, self._MinvJ, J)
+            MinvJt = self._MinvJ.T
+            M = None  # products with M(q): mj_mulM
         else:
+            full_inertia(mj, m, data, self._M)
             idx = self.dofs
-            J, M, Jdot, qvel = self._jac[:, idx], self._M[np.ix_(idx, idx)], self._jacdot[:, idx], data.qvel[idx]
+            J, M, Jdot, qvel = jac[:, idx], self._M[np.ix_(idx, idx)], jacdot[:, idx], data.qvel[idx]
             bias, passive = data.qfrc_bias[idx], data.qfrc_passive[idx]
-            q, eye = data.qpos[self.qpos_index], self._eye_r
+            q = data.qpos[self.qpos_index]
             tau_ext = data.qfrc_constraint[idx]
+            MinvJt = np.linalg.solve(M, J.T)
         R = data.site_xmat[self.site_id].reshape(3, 3)
-        p = data.site_xpos[self.site_id]
+        e = self._e
+        e[:3] = g_target[:3, 3] - data.site_xpos[self.site_id]
         with geo.checks_disabled():
-            e_r = geo.so3_log(g_target[:3, :3] @ R.T)
-        e = np.concatenate([g_target[:3, 3] - p, e_r])
+            e[3:] = geo.so3_log(g_target[:3, :3] @ R.T)
         v = J @ qvel
         v_err = -v if twist_ff_world is None else twist_ff_world - v
-        MinvJt = np.linalg.solve(M, J.T)
         Lam_inv = J @ MinvJt
-        try:
-            Lam = np.linalg.inv(Lam_inv)
-            if not np.isfinite(Lam).all() or np.abs(Lam).max() > 1e6:
-                raise np.linalg.LinAlgError
-        except np.linalg.LinAlgError:  # (near) singular arm: damp the task-space inertia
+        # np.linalg.inv's LAPACK call (gesv against the identity, the same result) without its ~10 us
+        # of Python overhead
+        Lam, info = _gesv(Lam_inv, _EYE6)[2:]
+        if info != 0 or not np.isfinite(Lam).all() or np.abs(Lam).max() > 1e6:
+            # (near) singular arm: damp the task-space inertia
             Lam = np.linalg.pinv(Lam_inv, rcond=1e-4)
         # task-space bias: subtract Jdot qdot so the commanded acceleration is the task's own
-        F = Lam @ (self._kp * e + self._kd * v_err - Jdot @ qvel)
+        a = self._kp * e + self._kd * v_err - Jdot @ qvel
         if self.task_inertia_inv is not None:
             # inertia shaping: the external joint torques of the last physics step (contacts, joint
             # limits; what the Panda's joint-torque sensors give as tau_ext, one 600 Hz sample old) as
             # a dynamically consistent task-space wrench F_ext = Lambda J M^-1 tau_ext; adding
             # (Lambda Lambda_d^-1 - I) F_ext makes the closed loop x'' = a_cmd + Lambda_d^-1 F_ext in
             # every configuration (Lambda_d rotates with the TCP: equivariant)
-            F_ext = Lam @ (MinvJt.T @ tau_ext)
-            A = np.zeros((6, 6))
-            A[:3, :3] = A[3:, 3:] = R
-            F = F + Lam @ (A @ self.task_inertia_inv @ A.T @ F_ext) - F_ext
+            F_ext = Lam @ (tau_ext @ MinvJt)
+            Ld_inv = self._shaping_world(R)
+            F = Lam @ (a + Ld_inv @ F_ext) - F_ext
+        else:
+            F = Lam @ a
         # cancel gravity/Coriolis and the joints' passive damping, so that the task-space dynamics
         # do not depend on the arm's configuration (equivariance up to null-space/torque limits)
         tau = J.T @ F + bias - passive
         if self.posture:
             a_null = self.gains.kp_null * (self.q0 - q) - self._kd_null * qvel
-            NT = eye - J.T @ Lam @ MinvJt.T
-            tau = tau + NT @ (M @ a_null)
+            if M is None:
+                w = np.empty(m.nv)
+                mj.mj_mulM(m, data, w, a_null)
+            else:
+                w = M @ a_null
+            # N^T w = w - J^T Lambda (M^-1 J^T)^T w
+            tau = tau + w - J.T @ (Lam @ (w @ MinvJt))
         return tau
+
+    def _shaping_world(self, R: np.ndarray) -> np.ndarray:
+        """``A Lambda_d^-1 A^T`` with ``A = diag(R, R)``: the desired inverse inertia in world axes (itself
+        when each 3 x 3 block is a multiple of the identity, as the arm's)."""
+        Ld = self.task_inertia_inv
+        if self._shaping_isotropic is None or self._shaping_isotropic[0] is not Ld:
+            iso = all(np.allclose(Ld[i:i + 3, j:j + 3], Ld[i, j] * np.eye(3) if i == j else 0.0, rtol=0, atol=0)
+                      for i in (0, 3) for j in (0, 3))
+            self._shaping_isotropic = (Ld, iso)
+        if self._shaping_isotropic[1]:
+            return Ld
+        A = np.zeros((6, 6))
+        A[:3, :3] = A[3:, 3:] = R
+        return A @ Ld @ A.T
 
 
 class ToolContactForce:
@@ -223,5 +253,9 @@ class WristForceTorque:
         w_site = -R.T @ (self.mass * self.model.opt.gravity)
         r = R.T @ (data.subtree_com[self.body_id] - data.site_xpos[self.site_id])
         raw = self.raw(data)
-        F_site = np.concatenate([w_site - raw[:3], np.cross(r, w_site) - raw[3:]])
+        F_site = np.empty(6)
+        F_site[:3] = w_site - raw[:3]
+        (rx, ry, rz), (wx, wy, wz) = r.tolist(), w_site.tolist()
+        F_site[3:] = (ry * wz - rz * wy, rz * wx - rx * wz, rx * wy - ry * wx)  # r x w_site
+        F_site[3:] -= raw[3:]
         return self._site_to_tcp @ F_site

@@ -15,8 +15,6 @@ geometry functions pass ``"<function>: <argument>"``; other callers pass their o
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -39,16 +37,20 @@ def checks_enabled() -> bool:
     return _ENABLED
 
 
-@contextlib.contextmanager
-def checks_disabled() -> Iterator[None]:
-    """Context manager that switches validation off for a hot loop."""
-    global _ENABLED
-    previous = _ENABLED
-    _ENABLED = False
-    try:
-        yield
-    finally:
-        _ENABLED = previous
+class checks_disabled:  # noqa: N801 (used like a function: ``with checks_disabled():``)
+    """Context manager that switches validation off for a hot loop (a class, not a generator:
+    the simulator enters it ~50 times per env step, and ``contextlib``'s costs ~4 us per use)."""
+
+    __slots__ = ("_previous",)
+
+    def __enter__(self) -> None:
+        global _ENABLED
+        self._previous = _ENABLED
+        _ENABLED = False
+
+    def __exit__(self, *exc: object) -> None:
+        global _ENABLED
+        _ENABLED = self._previous
 
 
 def check_shape(x: Any, trailing: tuple[int, ...], name: str) -> None:

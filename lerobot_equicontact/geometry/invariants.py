@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from ._backend import as_arrays, backend
 from .checks import check_batch, check_finite, check_pose
 from .lie import _vee
@@ -51,6 +53,19 @@ def _gain_matrix(K: Any, like: Any, name: str) -> tuple[Any, tuple[int, ...]]:
     )
 
 
+def _elastic_wrench_single(g: np.ndarray, g_d: np.ndarray, kp: np.ndarray, kr: np.ndarray) -> np.ndarray:
+    """One pose, diagonal gains, float64 numpy: the formulas of :func:`elastic_wrench` without the
+    batched code's per-call overhead (the simulator's 200 Hz GAC loop)."""
+    R, p = g[:3, :3], g[:3, 3]
+    Rd, pd = g_d[:3, :3], g_d[:3, 3]
+    RtRd = R.T @ Rd
+    out = np.empty(6)
+    out[:3] = RtRd @ (kp * (Rd.T @ (p - pd)))
+    D = kr[:, None] * RtRd.T - RtRd * kr  # K_R R_d^T R - R^T R_d K_R
+    out[3], out[4], out[5] = D[2, 1], D[0, 2], D[1, 0]
+    return out
+
+
 def elastic_wrench(g: Any, g_d: Any, kp: Any, kr: Any) -> Any:
     """Geometric elastic wrench ``f_G`` of eq. (geometric_elastic), body frame of ``g``.
 
@@ -63,6 +78,11 @@ def elastic_wrench(g: Any, g_d: Any, kp: Any, kr: Any) -> Any:
     g, g_d, kp, kr = as_arrays("elastic_wrench", g=g, g_d=g_d, kp=kp, kr=kr)
     check_pose(g, "elastic_wrench: g")
     check_pose(g_d, "elastic_wrench: g_d")
+    if all(isinstance(x, np.ndarray) and x.dtype == np.float64 for x in (g, g_d, kp, kr)) \
+            and g.shape == g_d.shape == (4, 4) and kp.shape == kr.shape == (3,):
+        check_finite(kp, "elastic_wrench: kp")
+        check_finite(kr, "elastic_wrench: kr")
+        return _elastic_wrench_single(g, g_d, kp, kr)
     xp = backend(g)
     Kp, kp_batch = _gain_matrix(kp, g, "elastic_wrench: kp")
     Kr, kr_batch = _gain_matrix(kr, g, "elastic_wrench: kr")

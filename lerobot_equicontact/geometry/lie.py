@@ -74,15 +74,34 @@ def _se3_exp_single(xi: np.ndarray) -> np.ndarray:
     return g
 
 
+def _act_on_wrench_single(g: np.ndarray, F: np.ndarray) -> np.ndarray:
+    # Ad_{g^-1}^T [f; m] = [R f; p x (R f) + R m]
+    R, p = g[:3, :3], g[:3, 3]
+    f = R @ F[:3]
+    out = np.empty(6)
+    out[:3] = f
+    (px, py, pz), (fx, fy, fz) = p.tolist(), f.tolist()
+    out[3:] = R @ F[3:]
+    out[3] += py * fz - pz * fy
+    out[4] += pz * fx - px * fz
+    out[5] += px * fy - py * fx
+    return out
+
+
 def _so3_log_single(R: np.ndarray) -> np.ndarray:
-    skew = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = math.sqrt(float(skew @ skew))
-    c = min(1.0, max(-1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    # Python floats: ~4x cheaper than numpy element access for one 3x3 (the OSC calls this at 600 Hz)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    sx, sy, sz = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)
+    s = math.sqrt(sx * sx + sy * sy + sz * sz)
+    c = min(1.0, max(-1.0, 0.5 * (r00 + r11 + r22 - 1.0)))
     theta = math.atan2(s, c)
     if theta < _SMALL:
-        return (1.0 + theta * theta / 6.0) * skew
+        f = 1.0 + theta * theta / 6.0
+        return np.array([f * sx, f * sy, f * sz])
     if theta <= math.pi - _NEAR_PI:
-        return (theta / s) * skew
+        f = theta / s
+        return np.array([f * sx, f * sy, f * sz])
+    skew = np.array([sx, sy, sz])
     nnT = (0.5 * (R + R.T) - c * np.eye(3)) / (1.0 - c)
     k = int(np.argmax(np.diag(nnT)))
     n = nnT[k] / math.sqrt(max(nnT[k, k], 1e-12))
@@ -352,6 +371,8 @@ def act_on_wrench(g: Any, F: Any) -> Any:
     check_shape(F, (6,), "act_on_wrench: F")
     check_batch("act_on_wrench", g=tuple(g.shape[:-2]), F=tuple(F.shape[:-1]))
     check_finite(F, "act_on_wrench: F")
+    if _is_single_np(g, (4, 4)) and _is_single_np(F, (6,)):
+        return _act_on_wrench_single(g, F)
     xp = backend(F)
     Ad = _adjoint(_se3_inverse(g))
     return xp.einsum("...ji,...j->...i", Ad, F)

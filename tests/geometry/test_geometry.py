@@ -278,6 +278,10 @@ def test_single_pose_fast_paths_agree_with_batched_code(rng, angle):
         g = geo.se3_exp(xi)
         np.testing.assert_allclose(g, geo.se3_exp(xi[None])[0], atol=1e-12)
         np.testing.assert_allclose(geo.se3_inverse(g), geo.se3_inverse(g[None])[0], atol=1e-12)
+        F, g_d, kp, kr = rng.normal(size=6), geo.se3_exp(rng.normal(size=6)), rng.uniform(1, 500, 3), rng.uniform(1, 50, 3)
+        np.testing.assert_allclose(geo.act_on_wrench(g, F), geo.act_on_wrench(g[None], F[None])[0], atol=1e-12)
+        np.testing.assert_allclose(geo.elastic_wrench(g, g_d, kp, kr), geo.elastic_wrench(g[None], g_d[None], kp[None], kr[None])[0],
+                                   rtol=1e-12, atol=1e-9)
 
 
 def test_wxyz_quaternions_match_mujoco(rng):
