@@ -63,41 +63,91 @@ def force_profiles(methods: dict[str, tuple[str, Path, dict]], n_episodes: int, 
     return out
 
 
-def summarize(profile: dict, fps: float = 30.0) -> dict[str, float]:
-    """Peak and mean ``|f_z|`` (EE frame) over the steps in contact (``|f| > 1 N``), all episodes."""
-    fz_all, peaks = [], []
+#: A step is "in contact" when the F/T force exceeds this (N) ...
+CONTACT_FORCE = 1.0
+#: ... after the first this many seconds: the tool's inertial load on the F/T when the first command
+#: accelerates it (0.1 s) is not contact.
+START_TRANSIENT_S = 0.2
+#: Points of the normalised contact time [0, 1] the profiles are resampled to.
+PROFILE_BINS = 50
+
+
+def contact_window(wrench: np.ndarray, fps: float = 30.0) -> tuple[int, int] | None:
+    """``(first, end)`` steps of an episode's contact phase: from the first step after
+    ``START_TRANSIENT_S`` with ``|f| > CONTACT_FORCE`` to the end of the episode (insertion: the
+    peg touches the board or the chamfer, then searches, enters and seats; wiping: the press and the
+    wipe); ``None`` without contact."""
+    f = np.linalg.norm(wrench[:, :3], axis=1)
+    skip = int(round(START_TRANSIENT_S * fps))
+    hits = np.flatnonzero(f[skip:] > CONTACT_FORCE)
+    return None if not len(hits) else (skip + int(hits[0]), len(wrench))
+
+
+def normalized_profiles(profile: dict, bins: int = PROFILE_BINS, fps: float = 30.0) -> dict[str, np.ndarray]:
+    """Every episode's ``F_z`` and torque magnitude ``|m|`` (EE frame) over its contact window,
+    resampled (linear interpolation) to ``bins`` points of normalised contact time ``s`` in [0, 1]:
+    ``{"s": (bins,), "fz": (n, bins), "m": (n, bins)}`` for the ``n`` episodes with contact."""
+    s = np.linspace(0.0, 1.0, bins)
+    fz, m = [], []
     for ep in profile["episodes"]:
         w = np.asarray(ep["wrench"], dtype=float).reshape(-1, 6)
-        contact = np.linalg.norm(w[:, :3], axis=1) > 1.0
-        fz = np.abs(w[contact, 2])
-        peaks.append(float(np.abs(w[:, 2]).max()) if len(w) else float("nan"))
-        fz_all.extend(fz.tolist())
-    return {"peak_fz": float(np.max(peaks)) if peaks else float("nan"),
-            "mean_fz_contact": float(np.mean(fz_all)) if fz_all else float("nan"),
-            "successes": sum(ep["success"] for ep in profile["episodes"]), "episodes": len(profile["episodes"])}
+        win = contact_window(w, fps)
+        if win is None or win[1] - win[0] < 2:
+            continue
+        seg = w[win[0]:win[1]]
+        u = np.linspace(0.0, 1.0, len(seg))
+        fz.append(np.interp(s, u, seg[:, 2]))
+        m.append(np.interp(s, u, np.linalg.norm(seg[:, 3:], axis=1)))
+    return {"s": s, "fz": np.array(fz).reshape(-1, bins), "m": np.array(m).reshape(-1, bins)}
+
+
+def summarize(profile: dict, fps: float = 30.0) -> dict[str, float]:
+    """Per episode, over its contact window (:func:`contact_window`): peak ``|F_z|``, mean ``|F_z|``
+    and peak ``|m|``; returned as the mean and the standard deviation over the episodes with contact
+    (``*_mean``, ``*_std``), with the successes and counts."""
+    per = {"peak_fz": [], "mean_fz": [], "peak_m": []}
+    for ep in profile["episodes"]:
+        w = np.asarray(ep["wrench"], dtype=float).reshape(-1, 6)
+        win = contact_window(w, fps)
+        if win is None:
+            continue
+        seg = w[win[0]:win[1]]
+        per["peak_fz"].append(float(np.abs(seg[:, 2]).max()))
+        per["mean_fz"].append(float(np.abs(seg[:, 2]).mean()))
+        per["peak_m"].append(float(np.linalg.norm(seg[:, 3:], axis=1).max()))
+    out: dict[str, float] = {"successes": sum(ep["success"] for ep in profile["episodes"]),
+                             "episodes": len(profile["episodes"]), "in_contact": len(per["peak_fz"])}
+    for k, v in per.items():
+        out[f"{k}_mean"] = float(np.mean(v)) if v else float("nan")
+        out[f"{k}_std"] = float(np.std(v)) if v else float("nan")
+    return out
 
 
 def plot(profiles: dict[str, Any], path: Path, fps: float = 30.0) -> None:
-    """z force (EE frame) vs time, one panel per method, every rollout a line (small PNG)."""
+    """Mean (line) and spread (band: +-1 standard deviation over the episodes) of ``F_z`` and of the
+    torque magnitude ``|m|`` (EE frame) over normalised contact time, one colour per method (the
+    paper's force-profile figure), small PNG."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    keys = list(profiles)
-    fig, axes = plt.subplots(1, max(1, len(keys)), figsize=(3.2 * max(1, len(keys)), 2.6), sharey=True, dpi=80)
-    axes = np.atleast_1d(axes)
-    for ax, key in zip(axes, keys):
-        for ep in profiles[key]["episodes"]:
-            w = np.asarray(ep["wrench"], dtype=float).reshape(-1, 6)
-            t = np.arange(len(w)) / fps
-            ax.plot(t, w[:, 2], lw=1.0, label=f"seed {ep['seed']} ({'ok' if ep['success'] else 'fail'})")
-        ax.set_title(profiles[key]["name"], fontsize=9)
-        ax.set_xlabel("time (s)", fontsize=8)
+    fig, axes = plt.subplots(1, 2, figsize=(7.5, 2.8), dpi=80)
+    for key in profiles:
+        prof = normalized_profiles(profiles[key], fps=fps)
+        n = len(prof["fz"])
+        for ax, name in zip(axes, ("fz", "m")):
+            if not n:
+                continue
+            mean, std = prof[name].mean(0), prof[name].std(0)
+            (line,) = ax.plot(prof["s"], mean, lw=1.3, label=f"{profiles[key]['name']} (n={n})")
+            ax.fill_between(prof["s"], mean - std, mean + std, color=line.get_color(), alpha=0.2, lw=0)
+    for ax, label in zip(axes, ("F_z, EE frame (N)", "|m|, EE frame (N m)")):
+        ax.set_xlabel("normalised contact time", fontsize=8)
+        ax.set_ylabel(label, fontsize=8)
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=7)
-        ax.legend(fontsize=6)
-    axes[0].set_ylabel("F_z, EE frame (N)", fontsize=8)
+    axes[0].legend(fontsize=6)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)

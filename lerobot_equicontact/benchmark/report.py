@@ -141,14 +141,21 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_link: str |
     if profiles:
         lines += ["", "## Force profiles (paper Fig. force-profile comparison)", "",
                   f"In-process rollouts on the flat platform (In-Dist.), seeds {plan.eval_seed}.."
-                  f"{plan.eval_seed + plan.force_episodes - 1}, EE-frame z force of the F/T reading at every 30 Hz step "
-                  "(insertion: along the peg; wiping: the board's normal on the pad).", ""]
+                  f"{plan.eval_seed + plan.force_episodes - 1}, the F/T reading (EE frame) at every 30 Hz step "
+                  "(insertion: F_z along the peg; wiping: the board's normal on the pad) over each episode's contact "
+                  f"phase (from the first step after {force_profile.START_TRANSIENT_S:g} s with |f| > "
+                  f"{force_profile.CONTACT_FORCE:g} N to the episode's end), resampled to normalised contact time; "
+                  "plot: mean and +-1 standard deviation over the episodes; table: per-episode values, mean +- "
+                  "standard deviation over the episodes with contact.", ""]
         if png_link:
             lines += [f"![z force during contact]({png_link})", ""]
-        lines += ["| Method | rollouts succeeded | peak abs(F_z) (N) | mean abs(F_z) in contact (N) |", "|---|---:|---:|---:|"]
+        lines += ["| Method | rollouts succeeded | with contact | peak abs(F_z) (N) | mean abs(F_z) in contact (N) "
+                  "| peak abs(m) (N m) |", "|---|---:|---:|---:|---:|---:|"]
         for key, prof in profiles.items():
             s = force_profile.summarize(prof)
-            lines.append(f"| {prof['name']} | {s['successes']} / {s['episodes']} | {s['peak_fz']:.1f} | {s['mean_fz_contact']:.1f} |")
+            lines.append(f"| {prof['name']} | {s['successes']} / {s['episodes']} | {s['in_contact']} | "
+                         f"{s['peak_fz_mean']:.1f} +- {s['peak_fz_std']:.1f} | {s['mean_fz_mean']:.1f} +- "
+                         f"{s['mean_fz_std']:.1f} | {s['peak_m_mean']:.2f} +- {s['peak_m_std']:.2f} |")
     lines += ["", "## Protocol and budget", "",
               f"* Demonstrations: {plan.episodes} scripted-expert episodes on `flat_in_dist` (start poses randomized), "
               f"{b.embodiment} embodiment, two {b.image_size}x{b.image_size} wrist cameras, seed {plan.seed}, DART execution "
