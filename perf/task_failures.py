@@ -13,7 +13,10 @@ error)::
         --task screw --preset flat_ood --seeds 1001 1003 --policy-frame ee
 
 ``--policy-frame world_wrench`` for the CompACT baselines. The benchmark's small-budget env
-settings (floating gripper, 64x64 cameras, ``clip_actions``) are the defaults.
+settings (floating gripper, 64x64 cameras, ``clip_actions``) are the defaults. ``--trace-every K``
+also prints every K-th step: the tool's yaw about the platform's z and the commanded one (the
+action's pose, deg), the tip depth (mm), the wrist torque about the tool axis and, for screwing,
+whether the thread is engaged and its turns.
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ def main() -> None:
     ap.add_argument("--policy-frame", default="ee", choices=("ee", "world_wrench", "world"))
     ap.add_argument("--embodiment", default="floating")
     ap.add_argument("--image-size", type=int, default=64)
+    ap.add_argument("--trace-every", type=int, default=0, metavar="K", help="print every K-th step's state (0: off)")
     args = ap.parse_args()
 
     import numpy as np
@@ -69,14 +73,32 @@ def main() -> None:
     last: dict = {}
     env_step = env.step
 
+    import math
+
+    from lerobot_equicontact import geometry as geo
+
+    def yaw_deg(g_in_platform):
+        return math.degrees(math.atan2(g_in_platform[1, 0], g_in_platform[0, 0]))
+
     def step(action):  # keep the last step's info: the vector env resets the env once the episode ends
+        g_d = env.parse_full_action(action)[0]
         out = env_step(action)
         last["info"] = out[4]
+        k = last["k"] = last.get("k", 0) + 1
+        if args.trace_every and k % args.trace_every == 0:
+            with geo.checks_disabled():
+                cmd = geo.se3_inverse(env.platform_pose) @ g_d
+            ee = env.ee_pose_in_platform()
+            task = env.task_impl
+            extra = f"  engaged={int(task.engaged)} turns={task.turns():+.3f}" if args.task == "screw" else ""
+            print(f"  step {k:3d}: yaw {yaw_deg(ee):+7.1f} cmd {yaw_deg(cmd):+7.1f} deg  depth {ee[2, 3] * 1000:+6.1f} "
+                  f"cmd {cmd[2, 3] * 1000:+6.1f} mm  m_z {out[0]['wrench'][5]:+.3f} N m{extra}", flush=True)
         return out
 
     env.step = step
     try:
         for seed in args.seeds:
+            last["k"] = 0
             with torch.no_grad():
                 ret = rollout(vec, policy, env_pre, env_post, pre, post, seeds=[seed])
             done = ret["done"][0].cpu().numpy().astype(bool)

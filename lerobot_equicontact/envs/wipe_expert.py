@@ -10,7 +10,8 @@ Phases (board frame, ``z`` into the board, the surface at ``z = 0``):
 
 1. ``align``: the pad flat on the board's axis, ``PRE_HEIGHT`` above the line's first vertex moved
    back by ``LEAD`` along the first stroke, its long side along the line (the strokes' mean heading,
-   modulo the pad's half-turn symmetry: a yaw within +-90 deg of the board's ``x``);
+   modulo the pad's half-turn symmetry: a yaw within +-90 deg of the board's ``x``; ``pad_across_line``
+   turns it across);
 2. ``press``: descend at ``DESCENT_SPEED`` to ``CONTACT_PUSH`` below the surface (the CONTACT
    mode's 300 N/m: about 6 N, inside the erase band) until the pad's normal force reaches the band;
 3. ``wipe``: the target slides along the line at ``WIPE_SPEED`` to ``LEAD`` past its last vertex.
@@ -58,6 +59,12 @@ def along(path: np.ndarray, s: float) -> np.ndarray:
 class ScriptedWipeExpert(PoseCommandExpert):
     """``expert = ScriptedWipeExpert(env); expert.reset(); action = expert.act(obs)``."""
 
+    #: ``True``: the pad's long side (6 cm) across the line, a wider swath for a path that strays
+    #: from the line, but a pad rolled by collect's DART noise lifts the part over the ink. Measured
+    #: (``perf/wipe_pad_orientation.py``, docs/env.md "Wiping"): no better than along up to a 10 mm
+    #: shift of the whole path, better at 20 mm; the default stays along
+    pad_across_line: bool = False
+
     def __init__(self, env, align_noise: float = 0.0015, seed: int | None = None):
         super().__init__(env, align_noise, seed)
 
@@ -78,11 +85,13 @@ class ScriptedWipeExpert(PoseCommandExpert):
             self._path = wipe_path(task.vertices) + self.offset
             v = task.vertices
             heading = sum((b - a) / np.linalg.norm(b - a) for a, b in zip(v[:-1], v[1:]))
-            # the pad's long side (its y) along the line: every segment passes under the whole pad, so
-            # a pad rolled by collect's DART noise (an end down, the centre up to 3 mm off the board)
-            # still erases it; the pad is symmetric under a half turn: the yaw within +-90 deg of the
-            # board's x (the wrist's last joint has +-166 deg)
-            yaw = math.atan2(heading[1], heading[0]) % math.pi - math.pi / 2  # pad y along the heading, in [-90, 90)
+            h = math.atan2(heading[1], heading[0])
+            # the pad is symmetric under a half turn: the yaw within +-90 deg of the board's x (the
+            # wrist's last joint has +-166 deg)
+            if self.pad_across_line:  # pad x along the heading: its long side sweeps across the line
+                yaw = (h + math.pi / 2) % math.pi - math.pi / 2
+            else:  # pad y along the heading: every segment passes under the whole pad
+                yaw = h % math.pi - math.pi / 2
             self._R = geo.rot_z(yaw)
         R = self._R
         if self.phase == "align":
