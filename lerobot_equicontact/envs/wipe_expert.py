@@ -9,9 +9,9 @@ pose) from the task's marker line (privileged) and mapped to the world only at t
 Phases (board frame, ``z`` into the board, the surface at ``z = 0``):
 
 1. ``align``: the pad flat on the board's axis, ``PRE_HEIGHT`` above the line's first vertex moved
-   back by ``LEAD`` along the first stroke, its long side along the line (the strokes' mean heading,
-   modulo the pad's half-turn symmetry: a yaw within +-90 deg of the board's ``x``; ``pad_across_line``
-   turns it across);
+   back by ``LEAD`` along the first stroke, its long side across the line (``pad_across_line``: its
+   short side along the strokes' mean heading, modulo the pad's half-turn symmetry: a yaw within
+   +-90 deg of the board's ``x``);
 2. ``press``: descend at ``DESCENT_SPEED`` to ``CONTACT_PUSH`` below the surface (the CONTACT
    mode's 300 N/m: about 6 N, inside the erase band) until the pad's normal force reaches the band;
 3. ``wipe``: the target slides along the line at ``WIPE_SPEED`` to ``LEAD`` past its last vertex.
@@ -59,11 +59,11 @@ def along(path: np.ndarray, s: float) -> np.ndarray:
 class ScriptedWipeExpert(PoseCommandExpert):
     """``expert = ScriptedWipeExpert(env); expert.reset(); action = expert.act(obs)``."""
 
-    #: ``True``: the pad's long side (6 cm) across the line, a wider swath for a path that strays
-    #: from the line, but a pad rolled by collect's DART noise lifts the part over the ink. Measured
-    #: (``perf/wipe_pad_orientation.py``, docs/env.md "Wiping"): no better than along up to a 10 mm
-    #: shift of the whole path, better at 20 mm; the default stays along
-    pad_across_line: bool = False
+    #: ``True`` (default): the pad's long side (6 cm) across the line, as a person wipes: a wider swath
+    #: for a path that strays from the line (``perf/wipe_pad_orientation.py``: as good as along up to a
+    #: 15 mm shift of the whole path, 18/20 instead of 12/20 at 20 mm), and the small-budget policy
+    #: trained on it wipes 16/20 on flat OOD instead of 7/20 (docs/results.md, "Wiping")
+    pad_across_line: bool = True
 
     def __init__(self, env, align_noise: float = 0.0015, seed: int | None = None):
         super().__init__(env, align_noise, seed)
