@@ -18,9 +18,9 @@ Phases (hole frame, ``z`` into the hole):
    following the thread (``PITCH`` per turn) plus ``ROTATE_PUSH``.
 
 The rotation runs from ``-YAW_END`` to ``+YAW_END`` in the hole frame, i.e. ``SUCCESS_TURNS`` turns
-plus ``OVERTURN_DEG``: +-80 deg, so the reference-frame yaw stays inside the +-90 deg where the GCEV's
-``2 sin(theta)`` is monotonic (a policy can tell how far it has turned) and the Panda's last joint
-(+-166 deg) has room for it.
+plus ``OVERTURN_DEG``: +-60 deg, so the reference-frame yaw stays well inside the +-90 deg where the
+GCEV's ``2 sin(theta)`` is monotonic and not flat (a policy can tell how far it has turned) and the
+Panda's last joint (+-166 deg) has room for it.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ INSERT_SPEED = 0.025
 SEAT_SPEED = 0.005  # m/s over the last SLOW_ZONE above the thread start: no impact on the hard stop
 SLOW_ZONE = 0.003
 ROTATION_SPEED = math.radians(120.0)  # rad/s about the tool axis (the Panda's last joint: <= 150 deg/s)
-OVERTURN_DEG = 16.0
+OVERTURN_DEG = 12.0
 YAW_END = math.pi * SUCCESS_TURNS + math.radians(OVERTURN_DEG) / 2
 #: align -> contact once the commanded pose is at the goal and the measured one within these (m, rad):
 #: looser than the commanded accuracy, because collect's DART noise (1.5 deg std) shakes the measured pose

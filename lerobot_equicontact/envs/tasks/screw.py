@@ -25,10 +25,11 @@ hook (see ``docs/env.md``, "Screwing").
 Reference frame: the **hole frame** (the platform pose, as in ``insert``), not the paper's
 end-effector pose at full insertion: the two differ by a fixed transform, and the hole frame keeps
 the rotation of the screwing (``-SUCCESS_TURNS/2 .. +SUCCESS_TURNS/2`` turns of yaw plus a small
-overturn, see the expert) inside +-90 deg, where the GCEV's rotational part ``2 sin(theta) n`` is
-monotonic: beyond it a yaw of ``90 + a`` deg reads as ``90 - a``, and a policy fed the GCEV cannot
-tell how far it has turned (measured: with a +-100 deg rotation the policy kept turning through a
-full circle, docs/env.md "Screwing"). Hence ``SUCCESS_TURNS`` = 0.4, not a half turn.
+overturn, see the expert) well inside +-90 deg, where the GCEV's rotational part ``2 sin(theta) n``
+is monotonic: beyond it a yaw of ``90 + a`` deg reads as ``90 - a``, and near it ``sin`` is flat, so a
+policy fed the GCEV cannot tell how far it has turned (measured: with +-100 deg and with +-80 deg
+rotations the small-budget policy overshot the pre-wind past -90 deg and kept turning through a
+full circle, docs/env.md "Screwing"). Hence ``SUCCESS_TURNS`` = 0.3, not a half turn.
 
 Success: engaged and turned by ``SUCCESS_TURNS`` since engagement (so inserted to
 ``SUCCESS_DEPTH``), with the episode's sustained wrist force ``<= FORCE_LIMIT`` and peak twisting torque
@@ -57,7 +58,7 @@ PITCH = 0.005
 THREAD_START = 0.012
 THREAD_LENGTH = HOLE_DEPTH - THREAD_START - 0.002  # the follower's axial travel, m
 #: Success: this many turns since the thread locked (right-handed: positive about the hole's z).
-SUCCESS_TURNS = 0.4
+SUCCESS_TURNS = 0.3
 SUCCESS_DEPTH = THREAD_START + SUCCESS_TURNS * PITCH  # the tip's depth at success, m
 #: Engagement: pressed onto the thread start with this crest force (N), aligned within these.
 ENGAGE_FORCE = 2.0
