@@ -82,18 +82,21 @@ def test_advance_per_turn_is_the_pitch_and_the_wrist_sees_the_thread_torque(env)
     depth0, turns0, adv0, yaw0 = env.tip_in_platform()[0], task.turns(), task.advance(), task.yaw()
     assert abs(depth0 - THREAD_START) < 3e-4
     torques = []
-    for k in range(1, 66):  # 120 deg at 80 deg/s then a hold, LOW gains, the axial target following the thread
-        yaw = yaw0 + math.radians(80.0) * min(k, 45) / 30
+    for k in range(1, 66):  # 90 deg at 80 deg/s (less than SUCCESS_TURNS) then a hold, LOW gains, the axial target following the thread
+        yaw = yaw0 + math.radians(80.0) * min(k, 34) / 30
         z = THREAD_START + PITCH * (yaw - yaw0) / (2 * math.pi) + 0.001
         obs, _, term, trunc, info = env.step(_act(env, geo.make_pose(geo.rot_z(yaw), np.array([0.0, 0.0, z])), GainMode.LOW))
-        if 10 <= k <= 40:
+        if k == 10:  # the tool turning steadily: measure the tip's travel per turn from here
+            depth10, turns10 = env.tip_in_platform()[0], task.turns()
+        if 10 <= k <= 30:
             torques.append(float(obs["wrench"][5]))
         assert not trunc
     d_turns = task.turns() - turns0
-    assert d_turns > 0.3
-    # the tip's measured axial travel and the thread's own, per turn: the pitch within 3 %
-    assert abs((env.tip_in_platform()[0] - depth0) / d_turns - PITCH) < 0.03 * PITCH
-    assert abs((task.advance() - adv0) / d_turns - PITCH) < 0.03 * PITCH
+    assert 0.2 < d_turns < SUCCESS_TURNS
+    # the tip's axial travel and the thread's own follow the pitch: the constraints' load-dependent
+    # violation stays below 0.06 mm (about 1 % of the pitch)
+    assert abs((env.tip_in_platform()[0] - depth10) - PITCH * (task.turns() - turns10)) < 6e-5
+    assert abs((task.advance() - adv0) - PITCH * d_turns) < 6e-5
     assert abs((task.yaw() - yaw0) - 2 * math.pi * d_turns) < math.radians(1.0)  # the peg turned with the thread
     # turning forward (+z), the thread's friction torque acts backwards on the tool
     assert abs(np.median(torques) + THREAD_FRICTION_TORQUE) < 0.3 * THREAD_FRICTION_TORQUE
@@ -148,7 +151,10 @@ def test_the_expert_screws_in_with_the_papers_gain_sequence(env, seed):
     info, modes = _expert_episode(env, seed)
     assert info["is_success"] and info["failure_reason"] is None
     assert info["thread_engaged"] and info["thread_turns"] >= SUCCESS_TURNS
-    assert info["tip_depth"] >= SUCCESS_DEPTH - 3e-4
+    # screwed in: the thread advanced by its pitch per turn, and the tip went below the thread start
+    # by most of that (it locks up to ~0.5 mm above the start: START_REACH and the allowed tilt)
+    assert info["thread_advance"] >= 0.97 * SUCCESS_TURNS * PITCH
+    assert info["tip_depth"] >= SUCCESS_DEPTH - 6e-4
     # high-gain alignment -> contact (fine search) -> insertion (lock the thread) -> low gains (rotation)
     order = [m for i, m in enumerate(modes) if i == 0 or modes[i - 1] != m]
     assert order == [GainMode.HIGH, GainMode.CONTACT, GainMode.INSERTION, GainMode.LOW]
