@@ -153,9 +153,9 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_link: str |
                   "| peak abs(m) (N m) |", "|---|---:|---:|---:|---:|---:|"]
         for key, prof in profiles.items():
             s = force_profile.summarize(prof)
-            lines.append(f"| {prof['name']} | {s['successes']} / {s['episodes']} | {s['in_contact']} | "
-                         f"{s['peak_fz_mean']:.1f} +- {s['peak_fz_std']:.1f} | {s['mean_fz_mean']:.1f} +- "
-                         f"{s['mean_fz_std']:.1f} | {s['peak_m_mean']:.2f} +- {s['peak_m_std']:.2f} |")
+            cells = ([f"{s['peak_fz_mean']:.1f} +- {s['peak_fz_std']:.1f}", f"{s['mean_fz_mean']:.1f} +- {s['mean_fz_std']:.1f}",
+                      f"{s['peak_m_mean']:.2f} +- {s['peak_m_std']:.2f}"] if s["in_contact"] else ["- (no contact)"] * 3)
+            lines.append(f"| {prof['name']} | {s['successes']} / {s['episodes']} | {s['in_contact']} | " + " | ".join(cells) + " |")
     lines += ["", "## Protocol and budget", "",
               f"* Demonstrations: {plan.episodes} scripted-expert episodes on `flat_in_dist` (start poses randomized), "
               f"{b.embodiment} embodiment, two {b.image_size}x{b.image_size} wrist cameras, seed {plan.seed}, DART execution "
