@@ -77,15 +77,16 @@ def main() -> None:
 
     from lerobot_equicontact import geometry as geo
 
-    def yaw_deg(g_in_platform):
-        return math.degrees(math.atan2(g_in_platform[1, 0], g_in_platform[0, 0]))
+    def yaw_deg(g_in_platform):  # the z angle of the extrinsic x-y-z Euler angles
+        return math.degrees(float(geo.matrix_to_euler_xyz(g_in_platform[:3, :3])[2]))
 
     def step(action):  # keep the last step's info: the vector env resets the env once the episode ends
-        g_d = env.parse_full_action(action)[0]
+        tracing = args.trace_every and (last.get("k", 0) + 1) % args.trace_every == 0
+        g_d = env.parse_full_action(action)[0] if tracing else None  # the commanded pose, before stepping
         out = env_step(action)
         last["info"] = out[4]
         k = last["k"] = last.get("k", 0) + 1
-        if args.trace_every and k % args.trace_every == 0:
+        if tracing:
             with geo.checks_disabled():
                 cmd = geo.se3_inverse(env.platform_pose) @ g_d
             ee = env.ee_pose_in_platform()

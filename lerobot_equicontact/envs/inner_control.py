@@ -137,8 +137,7 @@ class OperationalSpaceController:
         v = J @ qvel
         v_err = -v if twist_ff_world is None else twist_ff_world - v
         Lam_inv = J @ MinvJt
-        # np.linalg.inv's LAPACK call (gesv against the identity, the same result) without its ~10 us
-        # of Python overhead
+        # np.linalg.inv's LAPACK call (gesv against the identity, the same result) without numpy's wrapper
         Lam, info = _gesv(Lam_inv, _EYE6)[2:]
         if info != 0 or not np.isfinite(Lam).all() or np.abs(Lam).max() > 1e6:
             # (near) singular arm: damp the task-space inertia

@@ -39,7 +39,8 @@ def checks_enabled() -> bool:
 
 class checks_disabled:  # noqa: N801 (used like a function: ``with checks_disabled():``)
     """Context manager that switches validation off for a hot loop (a class, not a generator:
-    the simulator enters it ~50 times per env step, and ``contextlib``'s costs ~4 us per use)."""
+    the simulator enters it ~50 times per env step, and a ``contextlib`` generator costs several
+    microseconds per use)."""
 
     __slots__ = ("_previous",)
 

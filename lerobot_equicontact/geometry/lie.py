@@ -89,7 +89,7 @@ def _act_on_wrench_single(g: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 
 def _so3_log_single(R: np.ndarray) -> np.ndarray:
-    # Python floats: ~4x cheaper than numpy element access for one 3x3 (the OSC calls this at 600 Hz)
+    # Python floats: cheaper than numpy element access for one 3x3 (the OSC calls this at 600 Hz)
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
     sx, sy, sz = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)
     s = math.sqrt(sx * sx + sy * sy + sz * sz)
