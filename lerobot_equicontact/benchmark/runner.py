@@ -20,6 +20,8 @@ command (:mod:`.stages`). Stages whose outputs exist are skipped (an interrupted
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 import shutil
 import time
@@ -67,7 +69,7 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
                   eval_episodes: int | None = None, force_episodes: int | None = None,
                   rows: list[str] | None = None, tables: list[str] | None = None, results_dir: Path | None = None, report: Path | None = None,
                   device: str = "cpu", seed: int = 0, eval_seed: int = 1000, jobs: int = 2,
-                  force_profile: bool = True, force: bool = False) -> Path:
+                  force_profile: bool = True, force: bool = False, embodiment: str | None = None) -> Path:
     """Run every stage of the benchmark (resuming from the outputs that exist) and write the report.
 
     ``None`` overrides take the budget's value; ``rows`` are ``key:scenario`` ids (when None: the rows
@@ -76,6 +78,8 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
     report's path.
     """
     b = BUDGETS[budget]
+    if embodiment is not None and embodiment != b.embodiment:  # e.g. the small recipe's rows on the arm
+        b = dataclasses.replace(b, embodiment=embodiment)
     out = Path(output_dir).resolve()
     results_dir = Path(DEFAULT_RESULTS_DIR if results_dir is None else results_dir).resolve()
     report = Path(results_dir / REPORT_NAME if report is None else report).resolve()

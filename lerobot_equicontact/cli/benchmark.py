@@ -61,6 +61,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--batch-size", type=positive_int, default=None, help="override: training batch size")
     p.add_argument("--eval-episodes", type=positive_int, default=None, help="override: evaluation episodes per row")
     p.add_argument("--force-episodes", type=positive_int, default=None, help="override: force-profile rollouts per method")
+    p.add_argument("--embodiment", choices=("floating", "arm"), default=None,
+                   help="override: the embodiment of the demonstrations and evaluations (the CPU budgets': floating; "
+                        "'arm': the 7-DoF Panda, about 2x slower to simulate)")
     p.add_argument("--rows", nargs="+", default=None, metavar="ROW:SCENARIO",
                    help="evaluate only these rows (e.g. compact:flat_ood); default: the rows of the budget's tables ("
                         + ", ".join(f"{n}: {'+'.join(b.tables)}" for n, b in BUDGETS.items()) + "); ids: "
@@ -88,5 +91,6 @@ def run(args: argparse.Namespace) -> int:
         batch_size=args.batch_size, eval_episodes=args.eval_episodes, force_episodes=args.force_episodes,
         rows=args.rows, tables=args.tables, results_dir=args.results_dir, report=args.report, device=args.device, seed=args.seed,
         eval_seed=args.eval_seed, jobs=args.jobs, force_profile=not args.no_force_profile, force=args.force,
+        embodiment=args.embodiment,
     )
     return 0

@@ -22,6 +22,7 @@ SUBCOMMAND_MODULES: list[str] = [
     "lerobot_equicontact.cli.train_localizer",
     "lerobot_equicontact.cli.attach_localizer",
     "lerobot_equicontact.cli.benchmark",
+    "lerobot_equicontact.cli.pick_place",
 ]
 
 DESCRIPTION = """\

@@ -335,6 +335,12 @@ class EquiContactEnv(gym.Env):
         self._needs_reset = False
         self._reset_stats()
 
+        self._estimate_reference()
+        return self._get_obs(), self._info(None)
+
+    def _estimate_reference(self) -> None:
+        """Ask the provider for the task's reference frame (at reset, and again when a chained
+        task's next stage has a new one, :meth:`Task.reference_changed`); a fresh draw each time."""
         self.reference_provider.reset(int(self.np_random.integers(2**31)))
         target = self.task_impl.reference_target()
         # the prior that resolves the estimators' symmetries (the square hole's 4-fold yaw, a board seen
@@ -345,7 +351,6 @@ class EquiContactEnv(gym.Env):
         if self.reference_provider.needs_point_cloud:
             scene.points, scene.colors = self.point_cloud(segment=True)
         self.reference_pose = np.asarray(self.reference_provider.estimate(scene).pose, dtype=np.float64)
-        return self._get_obs(), self._info(None)
 
     def _reset_stats(self) -> None:
         self._max_depth = -np.inf
@@ -366,7 +371,7 @@ class EquiContactEnv(gym.Env):
             gw = platform @ local
             d.mocap_pos[mid] = gw[:3, 3]
             d.mocap_quat[mid] = geo.matrix_to_quat_wxyz(gw[:3, :3])
-        g0 = platform @ start
+        g0 = self.task_impl.start_frame(platform) @ start
         if np.any(g0[:3, 3] < WORKSPACE_LOW) or np.any(g0[:3, 3] > WORKSPACE_HIGH):
             raise UserError(f"start pose at {g0[:3, 3].round(3).tolist()} m is outside the workspace box; move the platform.")
         self.robot.place(d, self._scratch, g0, self.task_impl.reachability_poses(platform), self.osc)
@@ -451,6 +456,8 @@ class EquiContactEnv(gym.Env):
         depth, lateral = self.tip_in_platform()
         self._max_depth = max(self._max_depth, depth)
         holds = self.task_impl.success_condition()
+        if self.task_impl.reference_changed():
+            self._estimate_reference()
         self._success_count = self._success_count + 1 if holds else 0
         success = self._success_count >= math.ceil(SUCCESS_HOLD_S * CONTROL_FPS)
         limit = self.max_episode_steps

@@ -100,9 +100,13 @@ class ScriptedExpert(PoseCommandExpert):
         self._best_depth = -np.inf
         self._jam_depth = 0.0
 
+    def frame(self) -> np.ndarray:
+        """The world frame the expert inserts into: the hole frame (the true platform pose)."""
+        return self.env.platform_pose
+
     def act(self, obs=None) -> np.ndarray:
         env = self.env
-        H = env.platform_pose
+        H = self.frame()
         with geo.checks_disabled():
             ee = geo.se3_inverse(H) @ env.ee_pose()  # measured tip pose in the hole frame
         if self._cmd is None:

@@ -229,6 +229,10 @@ class WristForceTorque:
 
     then moved to the TCP with :func:`geometry.act_on_wrench` (``F_tcp = Ad_{g_site,tcp}^T F_site``).
     Inertial loads during acceleration remain in the signal, as on a real sensor.
+
+    A **payload** (:meth:`set_payload`: a grasped object's mass and centre of mass in the site
+    frame, what a real arm is told after a grasp, e.g. the Panda's end-effector load) is
+    compensated the same way: its weight is not an external wrench.
     """
 
     def __init__(self, mujoco, model, tool_body: str = "tool", site: str = "ft_site", tcp_site: str = "tcp"):
@@ -243,6 +247,13 @@ class WristForceTorque:
         with geo.checks_disabled():
             # constant wrench transfer site -> tcp: F_tcp = Ad_{g_tcp_site}^T F_site (act_on_wrench)
             self._site_to_tcp = geo.adjoint(tcp_in_site).T
+        self.set_payload(0.0)
+
+    def set_payload(self, mass: float, com_in_site=(0.0, 0.0, 0.0)) -> None:
+        """Compensate a held payload of ``mass`` kg whose centre of mass is ``com_in_site`` (m, in
+        the sensor-site frame) from now on; ``set_payload(0)`` removes it."""
+        self._payload_mass = float(mass)
+        self._payload_com = np.asarray(com_in_site, dtype=np.float64).reshape(3)
 
     def raw(self, data) -> np.ndarray:
         return np.concatenate([data.sensordata[self._fa : self._fa + 3], data.sensordata[self._ta : self._ta + 3]])
@@ -257,4 +268,8 @@ class WristForceTorque:
         (rx, ry, rz), (wx, wy, wz) = r.tolist(), w_site.tolist()
         F_site[3:] = (ry * wz - rz * wy, rz * wx - rx * wz, rx * wy - ry * wx)  # r x w_site
         F_site[3:] -= raw[3:]
+        if self._payload_mass > 0:
+            w_pay = -R.T @ (self._payload_mass * self.model.opt.gravity)
+            F_site[:3] += w_pay
+            F_site[3:] += np.cross(self._payload_com, w_pay)
         return self._site_to_tcp @ F_site

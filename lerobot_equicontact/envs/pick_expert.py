@@ -2,14 +2,14 @@
 
 It reads the free peg's true pose (privileged state) and works in the peg's grasp frame ``P``
 (origin at the peg tip, ``z`` from the top face to the tip, see :mod:`.tasks.pick`); the lift goes along
-the hole axis. HIGH gains throughout. Phases:
+the board's normal (:meth:`PickTask.board_pose`: the platform; a chained task's pick board). HIGH gains throughout. Phases:
 
 1. ``approach``: gripper open, the commanded TCP moves (<= 8 cm/s, <= 45 deg/s) to ``PRE_GRASP``
    above the grasp frame, with the one of the square peg's four symmetric yaws closest to the
    current hand orientation;
 2. ``descend``: down to the grasp pose (the TCP at the peg tip, the fingers around the top 4 cm);
 3. ``close``: gripper command 1 for ``CLOSE_S`` while holding the pose;
-4. ``lift``: straight up along the hole axis to ``LIFT_TO`` above the grasp pose, gripper closed.
+4. ``lift``: straight up along the board normal to ``LIFT_TO`` above the grasp pose, gripper closed.
 
 Everything is computed relative to the peg and platform poses, so the expert is equivariant like
 the insertion expert. The output is the env's action: world pose + 6 gains + gripper command (16),
@@ -73,7 +73,7 @@ class ScriptedPickExpert(PoseCommandExpert):
         if self._cmd is None:
             self._cmd = ee.copy()
         self._t_phase += self.dt
-        axis = env.platform_pose[:3, 2]  # hole axis (into the board); "up" is -axis
+        axis = env.task_impl.board_pose()[:3, 2]  # the board's normal (into it); "up" is -axis
         grip = 0.0
         if self.phase == "approach":
             G = self._grasp_pose(ee)

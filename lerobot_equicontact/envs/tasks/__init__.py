@@ -24,6 +24,7 @@ if TYPE_CHECKING:  # pragma: no cover
 TASKS: dict[str, object] = {
     "insert": "lerobot_equicontact.envs.tasks.insert:InsertTask",
     "pick": "lerobot_equicontact.envs.tasks.pick:PickTask",
+    "pick_place": "lerobot_equicontact.envs.tasks.pick_place:PickPlaceTask",
     "screw": "lerobot_equicontact.envs.tasks.screw:ScrewTask",
     "wipe": "lerobot_equicontact.envs.tasks.wipe:WipeTask",
 }

@@ -89,8 +89,13 @@ class Task:
 
     # ------------------------------------------------------------------ reset
     def sample_start(self, rng: np.random.Generator) -> np.ndarray:
-        """The tool's start pose in the platform frame."""
+        """The tool's start pose in the frame :meth:`start_frame` (the platform frame by default)."""
         raise NotImplementedError
+
+    def start_frame(self, platform: np.ndarray) -> np.ndarray:
+        """World frame of the start pose (:meth:`sample_start`, reset option ``start_pose``): the
+        platform (hole) frame, or e.g. a separate pick board for a chained task."""
+        return platform
 
     def sample(self, options: dict, rng: np.random.Generator) -> None:
         """Draw the episode's task state (options override); called before the robot is placed."""
@@ -106,6 +111,12 @@ class Task:
     def reference_target(self) -> np.ndarray:
         """World pose of the task's reference frame (what a provider estimates)."""
         return self.env.platform_pose
+
+    def reference_changed(self) -> bool:
+        """True once, on the step at which the task's reference frame changes (a chained task's
+        next stage, checked after :meth:`success_condition`): the core then asks the reference
+        provider again for :meth:`reference_target`."""
+        return False
 
     # ------------------------------------------------------------------ actions
     def parse_action_columns(self, values: np.ndarray, first_index: int, clip: bool) -> Any:

@@ -245,13 +245,13 @@ class PickTask(Task):
         return [platform @ geo.make_pose(np.eye(3), np.array([0.0, 0.0, HOLE_DEPTH]))]
 
     def place(self) -> None:
-        """Open the fingers and stand the free peg at ``platform @ peg_local`` (hole frame)."""
+        """Open the fingers and stand the free peg at ``board_pose() @ peg_local``."""
         d, pk = self.env.data, self.state
         d.qpos[pk.finger_qpos] = FINGER_OPEN
         d.ctrl[pk.finger_act] = FINGER_OPEN
         self.gripper_command = 0.0
         with geo.checks_disabled():
-            self.peg_start_pose = self.env.platform_pose @ self._peg_local
+            self.peg_start_pose = self.board_pose() @ self._peg_local
         pk.set_peg_pose(d, self.peg_start_pose)
         self.max_peg_height = -np.inf
 
@@ -270,18 +270,22 @@ class PickTask(Task):
         self.env.data.ctrl[self.state.finger_act] = gripper_target(parsed)
 
     # ------------------------------------------------------------------ state
+    def board_pose(self) -> np.ndarray:
+        """World frame of the board the peg stands on (surface, ``z`` into it): the platform."""
+        return self.env.platform_pose
+
     def peg_pose(self) -> np.ndarray:
         """World pose of the free peg's grasp frame."""
         return self.state.peg_pose(self.env.data)
 
     def peg_height(self) -> float:
-        """Height of the peg's tip above the board surface (m, along the hole axis)."""
+        """Height of the peg's tip above the surface of :meth:`board_pose` (m, along its normal)."""
         with geo.checks_disabled():
-            return float(-(geo.se3_inverse(self.env.platform_pose) @ self.peg_pose())[2, 3])
+            return float(-(geo.se3_inverse(self.board_pose()) @ self.peg_pose())[2, 3])
 
     def peg_tilt(self) -> float:
-        """Angle between the peg axis and the hole axis (rad); 0 = upright."""
-        c = float(self.peg_pose()[:3, 2] @ self.env.platform_pose[:3, 2])
+        """Angle between the peg axis and the board normal (rad); 0 = upright."""
+        c = float(self.peg_pose()[:3, 2] @ self.board_pose()[:3, 2])
         return math.acos(max(-1.0, min(1.0, c)))
 
     def peg_in_hand(self) -> bool:

@@ -1,0 +1,153 @@
+"""The chained ``pick_place`` task: the scripted pipeline succeeds on moved platforms, the
+reference frame switches from the grasp frame to the place frame at the documented condition,
+the held peg's weight is compensated as a payload, and each stage's failures are named."""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from lerobot_equicontact import geometry as geo  # noqa: E402
+
+pytest.importorskip("mujoco")
+
+
+def make_env(preset="flat_in_dist", steps=600, **kw):
+    from lerobot_equicontact.envs import EquiContactEnv
+
+    return EquiContactEnv(embodiment="floating", task="pick_place", cameras=(), preset=preset, max_episode_steps=steps, **kw)
+
+
+def run_expert(env, seed, on_step=None):
+    from lerobot_equicontact.envs.pick_place_expert import ScriptedPickPlaceExpert
+
+    obs, info = env.reset(seed=seed)
+    expert = ScriptedPickPlaceExpert(env)
+    expert.reset()
+    trace = [(obs, info)]
+    while True:
+        action = expert.act(obs)
+        if on_step is not None:
+            action = on_step(env, action)
+        obs, _, term, trunc, info = env.step(action)
+        trace.append((obs, info))
+        if term or trunc:
+            return trace
+
+
+@pytest.mark.parametrize("preset", ["flat_in_dist", "tilted_30", "x90"])
+def test_scripted_pick_then_place_inserts_the_free_peg(preset):
+    env = make_env(preset)
+    try:
+        for seed in (0, 1) if preset == "flat_in_dist" else (0,):
+            trace = run_expert(env, seed)
+            obs, info = trace[-1]
+            assert info["is_success"], (preset, seed, info["failure_reason"])
+            assert info["stage"] == "place" and 0 < info["switch_step"] < len(trace) - 1
+            assert info["peg_tip_depth"] >= 0.8 * 0.03 - 1e-9  # the free peg's tip, not the TCP
+            stages = [float(o["stage"][0]) for o, _ in trace]
+            assert stages[0] == 0.0 and stages[-1] == 1.0 and np.all(np.diff(stages) >= 0)  # 0 -> 1 once
+    finally:
+        env.close()
+
+
+def test_reference_switches_from_the_grasp_frame_to_the_place_frame():
+    env = make_env()
+    try:
+        trace = run_expert(env, 3)
+        obs0, _ = trace[0]
+        peg0 = env.task_impl.peg_start_pose
+        np.testing.assert_allclose(geo.pos_rot6d_to_pose(obs0["reference_pose"].astype(np.float64)), peg0, atol=1e-6)
+        k = next(i for i, (o, _) in enumerate(trace) if o["stage"][0] == 1.0)
+        obs, info = trace[k]
+        assert info["switch_step"] == k
+        # the place frame puts the held peg's tip at the hole: H @ grasp^-1, with grasp = ee^-1 @ peg at the switch
+        expected = env.platform_pose @ geo.se3_inverse(info["grasp"])
+        np.testing.assert_allclose(geo.pos_rot6d_to_pose(obs["reference_pose"].astype(np.float64)), expected, atol=1e-6)
+        # a real grasp: the peg sits a few mm off the TCP (the expert grasps 2 mm above the tip, then it slips)
+        assert 0.0005 < np.linalg.norm(info["grasp"][:3, 3]) < 0.006
+        ref_before = trace[k - 1][0]["reference_pose"]
+        assert np.abs(ref_before - obs0["reference_pose"]).max() < 1e-6  # unchanged during the pick
+    finally:
+        env.close()
+
+
+def test_noisy_provider_draws_new_noise_for_the_place_frame():
+    env = make_env(reference="noisy", reference_noise=(0.01, 4.0))
+    try:
+        trace = run_expert(env, 5)
+        k = next(i for i, (o, _) in enumerate(trace) if o["stage"][0] == 1.0)
+        info = trace[k][1]
+        pick_err = geo.se3_inverse(env.task_impl.peg_start_pose) @ geo.pos_rot6d_to_pose(trace[0][0]["reference_pose"].astype(np.float64))
+        place_true = env.platform_pose @ geo.se3_inverse(info["grasp"])
+        place_err = geo.se3_inverse(place_true) @ geo.pos_rot6d_to_pose(trace[k][0]["reference_pose"].astype(np.float64))
+        for err in (pick_err, place_err):
+            assert 1e-4 < np.abs(err[:3, 3]).max() <= 0.01 + 1e-6
+        assert not np.allclose(pick_err, place_err, atol=1e-4)  # independent draws
+    finally:
+        env.close()
+
+
+def test_held_peg_weight_is_compensated_as_payload_after_the_grasp():
+    env = make_env()
+    forces = []
+
+    def record(env, action):
+        if env.task_impl.stage == "place" and len(forces) < 12:
+            d = env.data
+            with_payload = np.linalg.norm(env.ft.external_wrench_tcp(d)[:3])
+            mass, com = env.ft._payload_mass, env.ft._payload_com.copy()
+            env.ft.set_payload(0.0)
+            without = np.linalg.norm(env.ft.external_wrench_tcp(d)[:3])
+            env.ft.set_payload(mass, com)
+            forces.append((with_payload, without, mass))
+        return action
+
+    try:
+        run_expert(env, 2, on_step=record)
+    finally:
+        env.close()
+    w, wo, mass = np.array(forces).T
+    weight = mass[0] * 9.81
+    assert weight > 1.0  # the 0.15 kg peg
+    # the lifted peg in free space, once the switch's inertial transient (the lift stops, the place
+    # stage starts moving) has decayed: no external force left; uncompensated, the F/T reads its weight
+    assert np.all(w[6:] < 0.1 * weight), w
+    np.testing.assert_allclose(wo[6:], weight, rtol=0.1)
+
+
+def test_failure_reasons_name_the_stage():
+    env = make_env(steps=40)
+    try:
+        obs, _ = env.reset(seed=0)
+        hold = np.concatenate([geo.pose_to_pos_rot6d(env.ee_pose()), np.full(6, 1000.0), [0.0]]).astype(np.float32)
+        for _ in range(40):
+            obs, _, term, trunc, info = env.step(hold)
+            if term or trunc:
+                break
+        assert trunc and info["failure_reason"] == "pick_timeout" and info["stage"] == "pick"
+    finally:
+        env.close()
+
+    env = make_env(steps=400)
+
+    def let_go(env, action):
+        if env.task_impl.stage == "place":
+            action = action.copy()
+            action[-1] = 0.0  # open the gripper right after the switch
+        return action
+
+    try:
+        obs, info = run_expert(env, 1, on_step=let_go)[-1]
+        assert not info["is_success"] and info["failure_reason"] == "place_peg_dropped", info["failure_reason"]
+    finally:
+        env.close()
+
+
+def test_pick_place_needs_a_privileged_provider():
+    from lerobot_equicontact.errors import UserError
+
+    with pytest.raises(UserError, match="reference"):
+        make_env(reference="registration")
