@@ -5,7 +5,8 @@
 1 place). Each stage policy is loaded the way ``lerobot-eval`` loads a checkpoint (``make_policy``
 from the pretrained config with the env config of its own task, ``make_pre_post_processors`` from
 its saved pipelines) and keeps its own normalisation, prompt and action queue; at the switch the
-new stage's policy is reset (its temporal ensembler starts fresh). A stage policy whose action
+new stage's policy is reset (its temporal ensembler starts fresh) and starts once the hand has moved
+near the new reference frame (Algorithm 1, step 3: :data:`APPROACH_HEIGHT`). A stage policy whose action
 lacks the task's gripper column (the placing G-CompACT, trained on ``task="insert"``) gets the
 closed gripper command appended. Both stages share the env's processors (world <-> end-effector
 frame against ``observation.reference_pose``, which the env re-estimates at the switch).
@@ -68,10 +69,22 @@ def load_stage_policy(path: str | Path, stage: int, env_kwargs: dict, device: st
     return StagePolicy(policy, pre, post, PROMPT_SETS[STAGE_PROMPT_SETS[stage]][0], dim)
 
 
-class ChainedPolicy:
-    """``select_action(batch)`` with the stage policy of ``batch["observation.stage"]`` (module docstring)."""
+#: Algorithm 1, step 3 ("move the end-effector near the reference frame and initialize G-CompACT"):
+#: before a later stage's policy starts, the hand moves (HIGH gains, bounded speed, the scripted
+#: experts' 8 cm/s and 45 deg/s) to APPROACH_HEIGHT above the stage's (estimated) reference frame,
+#: aligned with it — the middle of the start poses the placing policy was trained from
+#: (``presets.START_HEIGHT_RANGE``); the policy takes over once the hand is within APPROACH_TOL.
+APPROACH_HEIGHT = 0.045
+TRANSIT_SPEED = 0.08  # m/s
+TRANSIT_ANGULAR_SPEED = float(np.deg2rad(45.0))  # rad/s
+APPROACH_TOL = (0.003, float(np.deg2rad(3.0)))  # m, rad
 
-    def __init__(self, stages: list[StagePolicy], action_dim: int):
+
+class ChainedPolicy:
+    """``select_action(batch)`` with the stage policy of ``batch["observation.stage"]`` (module
+    docstring); a stage after the first starts with the transit of :data:`APPROACH_HEIGHT`."""
+
+    def __init__(self, stages: list[StagePolicy], action_dim: int, fps: float = 30.0):
         for i, s in enumerate(stages):
             if s.action_dim not in (action_dim, action_dim - 1):
                 raise UserError(f"{('--pick-policy', '--place-policy')[i]}: the policy outputs {s.action_dim} action numbers; "
@@ -79,10 +92,40 @@ class ChainedPolicy:
                                 "(with the gripper command): train it on a converted (end-effector frame) dataset of that task.")
         self.stages = stages
         self.action_dim = action_dim
-        self.stage = -1
+        self.dt = 1.0 / fps
+        self.reset()
 
     def reset(self) -> None:
         self.stage = -1
+        self.in_transit = False
+        self.transit_steps = 0
+        self._cmd = None  # the transit's commanded pose, in the reference frame
+
+    def _transit_action(self, batch: dict):
+        """One transit step as an EE-frame action ``[p, rotvec, log10 HIGH gains, gripper closed]``,
+        computed in the reference frame from the measured ``observation.ee_pose_in_ref`` only (the
+        estimate, no privileged state): equivariant like the policies. Returns None on arrival."""
+        import torch
+
+        from .. import geometry as geo
+        from ..control import GainMode, gains_for
+        from ..datasets import schema
+        from ..envs.expert import step_towards
+
+        h = geo.pos_rot6d_to_pose(batch[schema.EE_POSE_IN_REF][0].detach().cpu().double().numpy())
+        goal = geo.make_pose(np.eye(3), np.array([0.0, 0.0, -APPROACH_HEIGHT]))
+        if self._cmd is None:
+            self._cmd = h.copy()
+        with geo.checks_disabled():
+            rot_err = float(np.linalg.norm(geo.so3_log(h[:3, :3].T @ goal[:3, :3])))
+        if (np.allclose(self._cmd, goal, atol=1e-9) and np.linalg.norm(h[:3, 3] - goal[:3, 3]) < APPROACH_TOL[0]
+                and rot_err < APPROACH_TOL[1]):
+            return None
+        self._cmd = step_towards(self._cmd, goal, TRANSIT_SPEED * self.dt, TRANSIT_ANGULAR_SPEED * self.dt)
+        with geo.checks_disabled():
+            rel = geo.pose_to_pos_rotvec(geo.se3_inverse(h) @ self._cmd)
+        a = np.concatenate([rel, np.log10(gains_for(GainMode.HIGH)), [CLOSED_GRIPPER]])
+        return torch.as_tensor(a[None, : self.action_dim], dtype=torch.float32)
 
     def select_action(self, batch: dict) -> Any:
         import torch
@@ -91,7 +134,13 @@ class ChainedPolicy:
         s = self.stages[stage]
         if stage != self.stage:
             s.policy.reset()
-            self.stage = stage
+            self.stage, self.in_transit, self._cmd = stage, stage > 0, None
+        if self.in_transit:
+            action = self._transit_action(batch)
+            if action is not None:
+                self.transit_steps += 1
+                return action
+            self.in_transit = False
         batch = dict(batch)
         batch["task"] = [s.prompt] * int(batch["observation.stage"].shape[0])
         with torch.inference_mode():
@@ -133,16 +182,16 @@ def run_episode(env, policy: ChainedPolicy, env_pre, env_post, seed: int, render
     return info, frames
 
 
-CSV_FIELDS = ("episode", "seed", "success", "failure_reason", "picked", "switch_step", "steps",
+CSV_FIELDS = ("episode", "seed", "success", "failure_reason", "picked", "switch_step", "transit_steps", "steps",
               "grasp_offset_mm", "peg_tip_depth_mm", "peg_tip_lateral_mm", "max_force_n")
 
 
-def episode_row(i: int, seed: int, info: dict) -> dict:
+def episode_row(i: int, seed: int, info: dict, transit_steps: int = 0) -> dict:
     g = np.asarray(info["grasp"])
     return {
         "episode": i, "seed": seed, "success": int(bool(info["is_success"])),
         "failure_reason": info["failure_reason"] or "", "picked": int(info["switch_step"] >= 0),
-        "switch_step": int(info["switch_step"]), "steps": int(info["steps"]),
+        "switch_step": int(info["switch_step"]), "transit_steps": int(transit_steps), "steps": int(info["steps"]),
         "grasp_offset_mm": f"{float(np.linalg.norm(g[:3, 3])) * 1000:.2f}",
         "peg_tip_depth_mm": f"{info['peg_tip_depth'] * 1000:.1f}", "peg_tip_lateral_mm": f"{info['peg_tip_lateral'] * 1000:.2f}",
         "max_force_n": f"{info['max_force']:.1f}",
@@ -192,7 +241,7 @@ def run_pick_place(pick_policy: str | Path, place_policy: str | Path, output_dir
                                    episode_length=steps, **common)
     stages = [load_stage_policy(pick_policy, 0, common, device, "--pick-policy"),
               load_stage_policy(place_policy, 1, common, device, "--place-policy")]
-    policy = ChainedPolicy(stages, int(env_cfg.features["action"].shape[0]))
+    policy = ChainedPolicy(stages, int(env_cfg.features["action"].shape[0]), fps=env_cfg.fps)
     env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=stages[1].policy.config)
     kwargs = env_cfg.gym_kwargs
     env = EquiContactEnv(**kwargs)
@@ -201,7 +250,10 @@ def run_pick_place(pick_policy: str | Path, place_policy: str | Path, output_dir
         for i in tqdm(range(episodes), desc=f"pick_place {preset}", disable=not progress):
             seed = first_seed + i
             info, frames = run_episode(env, policy, env_pre, env_post, seed, render=i < videos)
-            rows.append(episode_row(i, seed, info))
+            rows.append(episode_row(i, seed, info, policy.transit_steps))
+            if progress:
+                tqdm.write(f"pick_place {preset} seed {seed}: success {rows[-1]['success']} {rows[-1]['failure_reason']} "
+                           f"(switch {rows[-1]['switch_step']}, transit {rows[-1]['transit_steps']}, steps {rows[-1]['steps']})")
             if frames:
                 (out / "videos").mkdir(exist_ok=True)
                 write_video(out / "videos" / f"eval_episode_{i}.mp4", frames, fps=env_cfg.fps)

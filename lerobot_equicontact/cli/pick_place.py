@@ -36,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="provider of the pick and the place frame (the point-cloud providers estimate the platform only)")
     p.add_argument("--reference-position-noise", type=nonnegative_float, default=0.02, help="noisy: +- m per axis")
     p.add_argument("--reference-rotation-noise-deg", type=nonnegative_float, default=8.0, help="noisy: +- deg per axis")
-    p.add_argument("--episode-length", type=positive_int, default=None, help="env steps per episode (default 600 = 20 s)")
+    p.add_argument("--episode-length", type=positive_int, default=None, help="env steps per episode (default 750 = 25 s: pick, transit, place)")
     p.add_argument("--videos", type=nonnegative_int, default=2, help="episodes rendered to videos per preset (default 2)")
     p.add_argument("--device", default="cpu")
     p.add_argument("--threads", type=positive_int, default=None,

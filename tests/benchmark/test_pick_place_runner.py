@@ -14,6 +14,7 @@ import subprocess  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 import torch  # noqa: E402
 
@@ -37,20 +38,47 @@ def stage(policy, prompt):
     return StagePolicy(policy, lambda b: b, lambda a: a, prompt, policy.dim)
 
 
-def test_chained_policy_switches_at_the_stage_and_appends_the_closed_gripper():
+def batch(stage, h=None):
+    from lerobot_equicontact import geometry as geo
+
+    h = np.eye(4) if h is None else h
+    return {"observation.stage": torch.tensor([[stage]]), "task": ["env prompt"],
+            "observation.ee_pose_in_ref": torch.as_tensor(geo.pose_to_pos_rot6d(h), dtype=torch.float32)[None]}
+
+
+def test_chained_policy_switches_at_the_stage_moves_near_the_new_frame_and_appends_the_gripper():
+    from lerobot_equicontact import geometry as geo
+    from lerobot_equicontact.benchmark.pick_place import APPROACH_HEIGHT, TRANSIT_SPEED
+    from lerobot_equicontact.control import GainMode, gains_for
+
     pick, place = FakePolicy(13, 0.25), FakePolicy(12, 0.5)
     chained = ChainedPolicy([stage(pick, "pick it"), stage(place, "place it")], action_dim=13)
+    outs = [chained.select_action(batch(0.0)) for _ in range(2)]
+    assert all(torch.equal(o, torch.full((1, 13), 0.25)) for o in outs) and pick.resets == 1
+    assert pick.prompts == ["pick it"] * 2
+
+    # the switch: first the transit (Algorithm 1, step 3) towards APPROACH_HEIGHT above the new frame
+    h0 = geo.make_pose(geo.rot_x(np.deg2rad(20.0)), np.array([0.1, 0.0, -0.05]))
+    a = chained.select_action(batch(1.0, h0))[0].double().numpy()
+    goal = np.array([0.0, 0.0, -APPROACH_HEIGHT])
+    step = h0[:3, :3] @ a[:3]  # the relative translation, back in the reference frame
+    np.testing.assert_allclose(np.linalg.norm(step), TRANSIT_SPEED / 30, rtol=1e-5)
+    np.testing.assert_allclose(step / np.linalg.norm(step), (goal - h0[:3, 3]) / np.linalg.norm(goal - h0[:3, 3]), atol=1e-5)
+    np.testing.assert_allclose(a[6:12], np.log10(gains_for(GainMode.HIGH)), atol=1e-6)
+    assert a[12] == 1.0 and place.prompts == []  # gripper closed; the placing policy has not run yet
+
+    # the hand follows; once commanded and measured poses are at the approach pose the policy takes over
+    at_goal = geo.make_pose(np.eye(3), goal)
+    for n in range(200):
+        out = chained.select_action(batch(1.0, at_goal))
+        if place.prompts:
+            break
+    assert 30 < chained.transit_steps < 80  # ~0.11 m / (8 cm/s / 30 Hz) = 40 steps (plus the rotation)
+    assert torch.equal(out[0, :12], torch.full((12,), 0.5)) and out[0, 12].item() == 1.0  # gripper appended
+    assert place.resets == 1 and place.prompts == ["place it"]
     chained.reset()
-    outs = [chained.select_action({"observation.stage": torch.tensor([[s]]), "task": ["env prompt"]})
-            for s in (0.0, 0.0, 1.0, 1.0)]
-    assert all(o.shape == (1, 13) for o in outs)
-    assert torch.equal(outs[0], torch.full((1, 13), 0.25))
-    assert torch.equal(outs[2][0, :12], torch.full((12,), 0.5)) and outs[2][0, 12].item() == 1.0  # gripper closed
-    assert pick.resets == 1 and place.resets == 1  # each policy starts fresh when its stage starts
-    assert pick.prompts == ["pick it"] * 2 and place.prompts == ["place it"] * 2
-    chained.reset()
-    chained.select_action({"observation.stage": torch.tensor([[0.0]]), "task": [""]})
-    assert pick.resets == 2  # a new episode resets the first stage's policy again
+    chained.select_action(batch(0.0))
+    assert pick.resets == 2 and chained.transit_steps == 0  # a new episode starts over
 
 
 def test_chained_policy_refuses_a_policy_of_the_wrong_action_size():
@@ -106,7 +134,7 @@ def test_cli_runs_two_trained_policies_in_one_episode(tmp_path):
     assert "| pipeline | picked | placed (success) | failure cases |" in proc.stdout
     out = tmp_path / "pp" / "tilted_30"
     rows = list(csv.DictReader(open(out / "per_episode.csv")))
-    assert [r["seed"] for r in rows] == ["1000", "1001"]
+    assert [r["seed"] for r in rows] == ["1000", "1001"] and "transit_steps" in rows[0]
     assert all(r["failure_reason"] == "pick_timeout" and r["steps"] == "12" for r in rows)  # 12 steps: still picking
     info = json.loads((out / "eval_info.json").read_text())
     assert info["summary"]["failures"] == {"pick_timeout": 2} and info["aggregated"]["n_episodes"] == 2

@@ -54,9 +54,10 @@ from .pick import FALLEN_TILT_DEG, PickTask, add_pick_parts
 PICK_BOARD_POSITION = (0.45, -0.22, 0.04)
 PICK_BOARD_POSE = geo.make_pose(R_FLAT, np.array(PICK_BOARD_POSITION))
 PICK_BOARD_RGBA = (0.78, 0.78, 0.78, 1.0)  # the platform board's grey
-#: Episode length (env steps) the chained task needs: the pick ~5 s plus the place (the env's
-#: default of 300 is one task's); the pipeline command uses it, ``--env.episode_length`` sets it
-EPISODE_STEPS = 600
+#: Episode length (env steps) the chained task needs: the pick (~5 s), the transit to the place
+#: (~3 s) and the place (the env's default of 300 is one task's); the pipeline command uses it,
+#: ``--env.episode_length`` sets it
+EPISODE_STEPS = 750
 STAGES = ("pick", "place")
 
 
