@@ -223,3 +223,21 @@ def test_benchmark_task_rows_collect_train_and_evaluate_each_task(tmp_path):
         got = [(r["row"], r["scenario"], float(r["max_reward"])) for r in csv.DictReader(f)]
     assert [g[:2] for g in got] == [("equicontact_wipe", "tilted_30"), ("equicontact_screw", "flat_ood")]
     assert 0.0 <= got[0][2] <= 1.0 and got[1][2] in (0.0, 1.0)
+
+
+@pytest.mark.slow
+def test_benchmark_embodiment_override_runs_the_recipe_on_the_arm(tmp_path):
+    """``--embodiment arm``: demonstrations collected on the arm and every row evaluated on it."""
+    from lerobot_equicontact.cli.main import main
+
+    out, results = tmp_path / "bench", tmp_path / "results"
+    assert main(["benchmark", "--budget", "tiny", "--embodiment", "arm", "--output-dir", str(out), "--results-dir",
+                 str(results), "--rows", "equicontact_gt:flat_ood", "--eval-episodes", "1", "--no-force-profile",
+                 "--jobs", "1"]) == 0
+    report = (results / "results.md").read_text()
+    collect = next(line for line in report.splitlines() if line.startswith("lerobot-equicontact collect"))
+    evals = [line for line in report.splitlines() if line.startswith("lerobot-eval")]
+    assert "--embodiment arm" in collect and evals and all("--env.embodiment=arm" in e for e in evals)
+    assert "arm embodiment" in report
+    info = json.loads((out / "data" / "pih_world" / "meta" / "info.json").read_text())
+    assert info["robot_type"] == "equicontact_pih_arm"  # the demonstrations were recorded on the arm

@@ -6,9 +6,11 @@ segmented point clouds), the reference provider and the episode bookkeeping (suc
 instability, safety stop, time limit). A task says only what differs between tasks:
 
 * **scene**: :meth:`Task.add_to_scene` adds its bodies to the shared MjSpec scene;
-* **reset**: :meth:`sample_start` (tool start pose in the platform frame), :meth:`sample`
-  (random task state, drawn before the robot is placed) and :meth:`place` (after it);
-* **reference frame**: :meth:`reference_target`, the world pose a reference provider estimates;
+* **reset**: :meth:`sample_start` (tool start pose in the frame :meth:`start_frame`, the platform
+  frame by default), :meth:`sample` (random task state, drawn before the robot is placed) and
+  :meth:`place` (after it);
+* **reference frame**: :meth:`reference_target`, the world pose a reference provider estimates,
+  and :meth:`reference_changed` for a chained task whose next stage has a new one;
 * **success / failure**: :meth:`success_condition` (true on the steps that count towards the
   success hold) and :meth:`truncation_reason` (the named reason of a timed-out episode);
 * **observations / actions**: :attr:`observation_dims` and :attr:`action_columns` beyond the
