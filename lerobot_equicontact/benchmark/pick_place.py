@@ -108,7 +108,7 @@ class ChainedPolicy:
         import torch
 
         from .. import geometry as geo
-        from ..control import GainMode, gains_for
+        from ..control import GainMode, encode_gains, gains_for
         from ..datasets import schema
         from ..envs.expert import step_towards
 
@@ -124,7 +124,7 @@ class ChainedPolicy:
         self._cmd = step_towards(self._cmd, goal, TRANSIT_SPEED * self.dt, TRANSIT_ANGULAR_SPEED * self.dt)
         with geo.checks_disabled():
             rel = geo.pose_to_pos_rotvec(geo.se3_inverse(h) @ self._cmd)
-        a = np.concatenate([rel, np.log10(gains_for(GainMode.HIGH)), [CLOSED_GRIPPER]])
+        a = np.concatenate([rel, encode_gains(gains_for(GainMode.HIGH)), [CLOSED_GRIPPER]])
         return torch.as_tensor(a[None, : self.action_dim], dtype=torch.float32)
 
     def select_action(self, batch: dict) -> Any:
@@ -212,9 +212,8 @@ def summarize(rows: list[dict]) -> dict:
 def report_markdown(summary: dict, label: str) -> str:
     n = summary["episodes"]
     fails = ", ".join(f"{k} {v}" for k, v in summary["failures"].items()) or "-"
-    placed = summary["successes"]
     return ("| pipeline | picked | placed (success) | failure cases |\n|---|---:|---:|---|\n"
-            f"| {label} | {summary['picked']} / {n} | {placed} / {n} | {fails} |\n")
+            f"| {label} | {summary['picked']} / {n} | {summary['successes']} / {n} | {fails} |\n")
 
 
 def run_pick_place(pick_policy: str | Path, place_policy: str | Path, output_dir: str | Path, *, preset: str,

@@ -20,12 +20,10 @@ command (:mod:`.stages`). Stages whose outputs exist are skipped (an interrupted
 
 from __future__ import annotations
 
-import dataclasses
-
 import json
 import shutil
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..datasets.completeness import has_episodes
@@ -79,7 +77,7 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
     """
     b = BUDGETS[budget]
     if embodiment is not None and embodiment != b.embodiment:  # e.g. the small recipe's rows on the arm
-        b = dataclasses.replace(b, embodiment=embodiment)
+        b = replace(b, embodiment=embodiment)
     out = Path(output_dir).resolve()
     results_dir = Path(DEFAULT_RESULTS_DIR if results_dir is None else results_dir).resolve()
     report = Path(results_dir / REPORT_NAME if report is None else report).resolve()

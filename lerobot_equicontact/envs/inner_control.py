@@ -255,6 +255,17 @@ class WristForceTorque:
         self._payload_mass = float(mass)
         self._payload_com = np.asarray(com_in_site, dtype=np.float64).reshape(3)
 
+    def hold_body(self, data, body: int) -> None:
+        """Make body ``body`` (e.g. a grasped peg) the payload, as it is held now: its mass and its
+        centre of mass in the sensor-site frame (held rigidly from here on)."""
+        R = data.site_xmat[self.site_id].reshape(3, 3)
+        self.set_payload(float(self.model.body_mass[body]), R.T @ (data.xipos[body] - data.site_xpos[self.site_id]))
+
+    @property
+    def payload(self) -> tuple[float, np.ndarray]:
+        """``(mass, com_in_site)`` of the compensated payload (mass 0: none)."""
+        return self._payload_mass, self._payload_com.copy()
+
     def raw(self, data) -> np.ndarray:
         return np.concatenate([data.sensordata[self._fa : self._fa + 3], data.sensordata[self._ta : self._ta + 3]])
 

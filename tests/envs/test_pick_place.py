@@ -10,6 +10,8 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from lerobot_equicontact import geometry as geo  # noqa: E402
+from lerobot_equicontact.envs.tasks.insert import SUCCESS_DEPTH_FRACTION  # noqa: E402
+from lerobot_equicontact.reference.platform import HOLE_DEPTH  # noqa: E402
 
 pytest.importorskip("mujoco")
 
@@ -46,7 +48,7 @@ def test_scripted_pick_then_place_inserts_the_free_peg(preset):
             obs, info = trace[-1]
             assert info["is_success"], (preset, seed, info["failure_reason"])
             assert info["stage"] == "place" and 0 < info["switch_step"] < len(trace) - 1
-            assert info["peg_tip_depth"] >= 0.8 * 0.03 - 1e-9  # the free peg's tip, not the TCP
+            assert info["peg_tip_depth"] >= SUCCESS_DEPTH_FRACTION * HOLE_DEPTH  # the free peg's tip, not the TCP
             stages = [float(o["stage"][0]) for o, _ in trace]
             assert stages[0] == 0.0 and stages[-1] == 1.0 and np.all(np.diff(stages) >= 0)  # 0 -> 1 once
     finally:
@@ -98,7 +100,7 @@ def test_held_peg_weight_is_compensated_as_payload_after_the_grasp():
         if env.task_impl.stage == "place" and len(forces) < 12:
             d = env.data
             with_payload = np.linalg.norm(env.ft.external_wrench_tcp(d)[:3])
-            mass, com = env.ft._payload_mass, env.ft._payload_com.copy()
+            mass, com = env.ft.payload
             env.ft.set_payload(0.0)
             without = np.linalg.norm(env.ft.external_wrench_tcp(d)[:3])
             env.ft.set_payload(mass, com)

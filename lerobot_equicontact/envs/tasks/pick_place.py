@@ -85,7 +85,6 @@ class PickPlaceTask(PickTask):
         from ..validation import CONTROL_FPS
 
         self._hold_steps = math.ceil(SUCCESS_HOLD_S * CONTROL_FPS)
-        self._peg_mass = float(env.model.body_mass[self.state.peg_body])
         self._reset_stage()
 
     def _reset_stage(self) -> None:
@@ -93,6 +92,7 @@ class PickPlaceTask(PickTask):
         self.switch_step = -1
         self.grasp = np.eye(4)  # the peg's grasp frame in the TCP frame, measured at the switch
         self._pick_count = 0
+        self._step = 0  # env steps of this episode (success_condition runs once per step)
         self._changed = False
 
     @staticmethod
@@ -133,13 +133,8 @@ class PickPlaceTask(PickTask):
         env = self.env
         with geo.checks_disabled():
             self.grasp = geo.se3_inverse(env.ee_pose()) @ self.peg_pose()
-        # the payload: the peg's centre of mass in the F/T site frame, as it is held now
-        d, m = env.data, env.model
-        site = env.ft.site_id
-        R = d.site_xmat[site].reshape(3, 3)
-        com = R.T @ (d.xipos[self.state.peg_body] - d.site_xpos[site])
-        env.ft.set_payload(self._peg_mass, com)
-        self.stage, self.switch_step, self._changed = "place", int(env._steps), True
+        env.ft.hold_body(env.data, self.state.peg_body)  # the peg's weight is a payload, not contact
+        self.stage, self.switch_step, self._changed = "place", self._step, True
 
     def peg_tip_in_platform(self) -> tuple[float, float]:
         """The free peg tip's depth below the platform surface and lateral distance from the hole axis (m)."""
@@ -148,6 +143,7 @@ class PickPlaceTask(PickTask):
         return float(p[2]), float(math.hypot(p[0], p[1]))
 
     def success_condition(self) -> bool:
+        self._step += 1
         if self.stage == "pick":
             picked = super().success_condition()
             self._pick_count = self._pick_count + 1 if picked else 0
