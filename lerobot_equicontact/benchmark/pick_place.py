@@ -183,16 +183,21 @@ def run_episode(env, policy: ChainedPolicy, env_pre, env_post, seed: int, render
 
 
 CSV_FIELDS = ("episode", "seed", "success", "failure_reason", "picked", "switch_step", "transit_steps", "steps",
-              "grasp_offset_mm", "peg_tip_depth_mm", "peg_tip_lateral_mm", "max_force_n")
+              "grasp_offset_mm", "pick_ref_error_mm", "pick_ref_error_deg", "place_ref_error_mm", "place_ref_error_deg",
+              "peg_tip_depth_mm", "peg_tip_lateral_mm", "max_force_n")
 
 
 def episode_row(i: int, seed: int, info: dict, transit_steps: int = 0) -> dict:
     g = np.asarray(info["grasp"])
+    errors = info["reference_errors"]
     return {
         "episode": i, "seed": seed, "success": int(bool(info["is_success"])),
         "failure_reason": info["failure_reason"] or "", "picked": int(info["switch_step"] >= 0),
         "switch_step": int(info["switch_step"]), "transit_steps": int(transit_steps), "steps": int(info["steps"]),
         "grasp_offset_mm": f"{float(np.linalg.norm(g[:3, 3])) * 1000:.2f}",
+        # the env's reference estimates against the true frames: the pick frame at reset, the place frame at the switch
+        **{f"{stage}_ref_error_{unit}": (f"{errors[k][j]:.2f}" if k < len(errors) else "")
+           for k, stage in enumerate(("pick", "place")) for j, unit in enumerate(("mm", "deg"))},
         "peg_tip_depth_mm": f"{info['peg_tip_depth'] * 1000:.1f}", "peg_tip_lateral_mm": f"{info['peg_tip_lateral'] * 1000:.2f}",
         "max_force_n": f"{info['max_force']:.1f}",
     }
@@ -219,6 +224,7 @@ def report_markdown(summary: dict, label: str) -> str:
 def run_pick_place(pick_policy: str | Path, place_policy: str | Path, output_dir: str | Path, *, preset: str,
                    episodes: int, first_seed: int = 1000, embodiment: str = "floating", image_size: int = 64,
                    reference: str = "ground_truth", reference_noise: tuple[float, float] = (0.02, 8.0),
+                   peg_reference: str | None = None,
                    episode_length: int | None = None, videos: int = 2, device: str = "cpu",
                    progress: bool = True, label: str | None = None) -> dict:
     """Evaluate the chained pipeline; writes ``per_episode.csv``, ``results.md``, ``eval_info.json``
@@ -235,7 +241,7 @@ def run_pick_place(pick_policy: str | Path, place_policy: str | Path, output_dir
     out.mkdir(parents=True, exist_ok=True)
     common = {"embodiment": embodiment, "image_size": image_size, "clip_actions": True}
     steps = int(episode_length or EPISODE_STEPS)
-    env_cfg = EquiContactEnvConfig(task="pick_place", policy_frame="ee", preset=preset, reference=reference,
+    env_cfg = EquiContactEnvConfig(task="pick_place", policy_frame="ee", preset=preset, reference=reference, peg_reference=peg_reference,
                                    reference_position_noise=reference_noise[0], reference_rotation_noise_deg=reference_noise[1],
                                    episode_length=steps, **common)
     stages = [load_stage_policy(pick_policy, 0, common, device, "--pick-policy"),
@@ -263,7 +269,7 @@ def run_pick_place(pick_policy: str | Path, place_policy: str | Path, output_dir
         w.writeheader()
         w.writerows(rows)
     summary = summarize(rows)
-    summary.update({"preset": preset, "reference": reference, "embodiment": embodiment, "first_seed": first_seed,
+    summary.update({"preset": preset, "reference": reference, "peg_reference": peg_reference, "embodiment": embodiment, "first_seed": first_seed,
                     "pick_policy": str(pick_policy), "place_policy": str(place_policy), "episode_length": steps})
     label = label or f"{embodiment}, {preset}, reference {reference}"
     (out / "results.md").write_text(report_markdown(summary, label))

@@ -32,8 +32,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=1000, help="first episode seed (episode i: seed + i)")
     p.add_argument("--embodiment", choices=("floating", "arm"), default="floating")
     p.add_argument("--image-size", type=positive_int, default=64, help="wrist image side, as the policies were trained")
-    p.add_argument("--reference", default="ground_truth", choices=("ground_truth", "noisy"),
-                   help="provider of the pick and the place frame (the point-cloud providers estimate the platform only)")
+    p.add_argument("--reference", default="ground_truth",
+                   help="provider of the frames: ground_truth, noisy, or a point-cloud provider of the platform "
+                        "(registration, diffedf:<checkpoint>) with --peg-reference for the peg")
+    p.add_argument("--peg-reference", default=None,
+                   help="with a point-cloud --reference: the peg's Diff-EDF, diffedf:<checkpoint> "
+                        "(`lerobot-equicontact train-edf --object peg`); it estimates the pick frame and the held peg")
     p.add_argument("--reference-position-noise", type=nonnegative_float, default=0.02, help="noisy: +- m per axis")
     p.add_argument("--reference-rotation-noise-deg", type=nonnegative_float, default=8.0, help="noisy: +- deg per axis")
     p.add_argument("--episode-length", type=positive_int, default=None, help="env steps per episode (default 750 = 25 s: pick, transit, place)")
@@ -54,12 +58,21 @@ def run(args: argparse.Namespace) -> int:
 
     for preset in args.presets:
         v.check_choice(preset, "--presets", PRESETS)
+    from lerobot_equicontact.envs.tasks import get_task_class
+
+    kind, checkpoint = v.parse_reference(args.reference, "--reference")
+    v.check_object_references(kind in v.POINT_CLOUD_REFERENCES, args.peg_reference, get_task_class("pick_place"),
+                              "--reference", "--peg-reference")
+    for flag, ckpt in (("--reference", checkpoint),
+                       ("--peg-reference", args.peg_reference and v.check_peg_reference(args.peg_reference, "--peg-reference"))):
+        if ckpt:
+            v.checkpoint_source(ckpt, flag)
     torch.set_num_threads(args.threads or stage_threads())
     table = []
     for preset in args.presets:
         s = run_pick_place(args.pick_policy, args.place_policy, f"{args.output_dir}/{preset}", preset=preset,
                            episodes=args.episodes, first_seed=args.seed, embodiment=args.embodiment,
-                           image_size=args.image_size, reference=args.reference,
+                           image_size=args.image_size, reference=args.reference, peg_reference=args.peg_reference,
                            reference_noise=(args.reference_position_noise, args.reference_rotation_noise_deg),
                            episode_length=args.episode_length, videos=args.videos, device=args.device)
         table.append(report_markdown(s, f"{args.embodiment}, {preset}, reference {args.reference}"))

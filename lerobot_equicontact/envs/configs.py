@@ -62,6 +62,8 @@ class EquiContactEnvConfig(EnvConfig):
     preset: str = "flat_in_dist"
     # "ground_truth" | "noisy" | "registration" | "diffedf:<checkpoint dir or hub id>" (point clouds)
     reference: str = "ground_truth"
+    #: the free peg's provider (tasks ``pick``, ``pick_place`` with a point-cloud ``reference``): diffedf:<checkpoint>
+    peg_reference: str | None = None
     reference_position_noise: float = 0.02
     reference_rotation_noise_deg: float = 8.0
     peg_shape: str = "square"
@@ -135,9 +137,13 @@ class EquiContactEnvConfig(EnvConfig):
         self.image_size = v.check_int(self.image_size, "--env.image_size", *v.IMAGE_SIZE_RANGE, unit="pixels")
         self.cameras = list(v.check_cameras(self.cameras, "--env.cameras"))
         v.check_choice(self.preset, "--env.preset", PRESETS)
-        kind, checkpoint = v.check_reference_for_task(self.reference, self.task, "--env.reference")
+        kind, checkpoint = v.parse_reference(self.reference, "--env.reference")
+        v.check_object_references(kind in v.POINT_CLOUD_REFERENCES, self.peg_reference, get_task_class(self.task),
+                                  "--env.reference", "--env.peg_reference")
         if kind == "diffedf":
             v.checkpoint_source(checkpoint, "--env.reference")  # a missing directory fails here, at parse time
+        if self.peg_reference is not None:
+            v.checkpoint_source(v.check_peg_reference(self.peg_reference, "--env.peg_reference"), "--env.peg_reference")
         v.check_number(self.reference_position_noise, "--env.reference_position_noise", unit="m")
         v.check_number(self.reference_rotation_noise_deg, "--env.reference_rotation_noise_deg", high=180.0, unit="deg")
         v.check_choice(self.peg_shape, "--env.peg_shape", v.PEG_SHAPES)

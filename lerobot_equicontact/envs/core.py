@@ -72,6 +72,18 @@ def max_stable_gain(mass: float, damping_factor: float, dt: float, margin: float
     return lo
 
 
+def reference_error(estimate: np.ndarray, true: np.ndarray) -> tuple[float, float]:
+    """``(mm, deg)``: translation and geodesic rotation error of an estimated reference frame, against
+    the copy of the true frame (turned by a multiple of 90 deg about its z, the square hole's and
+    peg's symmetry) nearest the estimate."""
+    from ..reference.postprocess import resolve_yaw_symmetry
+
+    with geo.checks_disabled():
+        copy = resolve_yaw_symmetry(geo.make_pose(geo.project_to_rotation(true[:3, :3]), true[:3, 3]), estimate)
+    c = (np.trace(copy[:3, :3].T @ estimate[:3, :3]) - 1.0) / 2.0
+    return (float(np.linalg.norm(estimate[:3, 3] - true[:3, 3]) * 1000.0), float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))))
+
+
 class EquiContactEnv(gym.Env):
     """A contact task with a torque-controlled Panda (``embodiment="arm"``) or a floating tool.
 
@@ -93,6 +105,7 @@ class EquiContactEnv(gym.Env):
         cameras: tuple[str, ...] | list[str] = ("wrist_left", "wrist_right"),
         preset: str = "flat_in_dist",
         reference: str | ReferenceProvider = "ground_truth",
+        peg_reference: str | ReferenceProvider | None = None,
         peg_shape: str = "square",
         clearance: float = 0.001,
         distractors: bool = False,
@@ -128,8 +141,9 @@ class EquiContactEnv(gym.Env):
         safety_force_limit = v.check_number(safety_force_limit, "safety_force_limit", low=0.0, low_inclusive=False,
                                             unit="N (contact force that stops the stiff controller)")
         reference_noise = v.check_reference_noise(reference_noise, "reference_noise")
-        if not isinstance(reference, ReferenceProvider):
-            v.check_reference_for_task(reference, task, "reference")
+        point_cloud = (reference.needs_point_cloud if isinstance(reference, ReferenceProvider)
+                       else v.parse_reference(reference, "reference")[0] in v.POINT_CLOUD_REFERENCES)
+        v.check_object_references(point_cloud, peg_reference, get_task_class(task), "reference", "peg_reference")
         os.environ.setdefault("MUJOCO_GL", "egl")
         import mujoco
 
@@ -196,9 +210,7 @@ class EquiContactEnv(gym.Env):
         self.fixed_gains = self._check_gains(gains_for(GainMode.HIGH) if fixed_gains is None else fixed_gains, "fixed_gains")
 
         self.reference_provider = self._make_reference(reference, reference_noise)
-        if self.reference_provider.needs_point_cloud and not task_cls.point_cloud_reference:
-            raise UserError(f"reference: task={task!r} needs a provider of its own reference frame ('ground_truth' or "
-                            f"'noisy'); {type(self.reference_provider).__name__} estimates the platform from point clouds.")
+        self._object_providers = self._make_object_providers(task_cls, peg_reference)
 
         # spaces
         self.action_layout = ActionLayout(action_type, self.gain_low, self.gain_high, self.fixed_gains,
@@ -226,6 +238,7 @@ class EquiContactEnv(gym.Env):
         self._success_count = 0
         self._instabilities = 0
         self._needs_reset = True
+        self._reference_errors: list[tuple[float, float]] = []
         self._reset_stats()
 
     @property
@@ -252,6 +265,25 @@ class EquiContactEnv(gym.Env):
         from ..reference import DiffEDFReference
 
         return DiffEDFReference.from_pretrained(checkpoint, field="reference (--env.reference)")
+
+    def _make_object_providers(self, task_cls, peg_reference) -> dict[str, ReferenceProvider]:
+        """The point-cloud provider of each object the task's frame is estimated from
+        (:attr:`Task.reference_objects`): ``reference`` for the platform, ``peg_reference`` for the peg."""
+        if not self.reference_provider.needs_point_cloud:  # the pairing was checked before loading anything
+            return {}
+        providers = {"platform": self.reference_provider}
+        if "peg" in task_cls.reference_objects:
+            providers["peg"] = self._make_peg_reference(peg_reference)
+        return providers
+
+    @staticmethod
+    def _make_peg_reference(peg_reference) -> ReferenceProvider:
+        if isinstance(peg_reference, ReferenceProvider):
+            return peg_reference
+        checkpoint = v.check_peg_reference(peg_reference, "peg_reference")
+        from ..reference import DiffEDFReference
+
+        return DiffEDFReference.from_pretrained(checkpoint, field="peg_reference (--env.peg_reference)")
 
     def _check_gains(self, gains, name="action gains") -> np.ndarray:
         return check_gains(gains, self.gain_low, self.gain_high, name)
@@ -335,22 +367,40 @@ class EquiContactEnv(gym.Env):
         self._needs_reset = False
         self._reset_stats()
 
+        self._reference_errors = []
         self._estimate_reference()
         return self._get_obs(), self._info(None)
 
     def _estimate_reference(self) -> None:
         """Ask the provider for the task's reference frame (at reset, and again when a chained
-        task's next stage has a new one, :meth:`Task.reference_changed`); a fresh draw each time."""
-        self.reference_provider.reset(int(self.np_random.integers(2**31)))
-        target = self.task_impl.reference_target()
-        # the prior that resolves the estimators' symmetries (the square hole's 4-fold yaw, a board seen
-        # upside down) is what a deployed robot has: its own TCP pose (the task's frame is within
-        # ~10 deg of it at every start pose); the true pose goes only to the privileged providers
-        scene = SceneObservation(true_pose=target.copy(), nominal_pose=self.ee_pose(),
-                                 grasp_points=self.grasp_points())
+        task's next stage has a new one, :meth:`Task.reference_changed`); a fresh draw each time.
+
+        A privileged provider (ground truth, noisy) gets the true :meth:`Task.reference_target`; with
+        point-cloud providers the task composes its frame from its objects' estimates
+        (:meth:`Task.estimate_reference`, each by :meth:`estimate_object`)."""
         if self.reference_provider.needs_point_cloud:
-            scene.points, scene.colors = self.point_cloud(segment=True)
-        self.reference_pose = np.asarray(self.reference_provider.estimate(scene).pose, dtype=np.float64)
+            pose = self.task_impl.estimate_reference(self.estimate_object)
+        else:
+            self.reference_provider.reset(int(self.np_random.integers(2**31)))
+            scene = SceneObservation(true_pose=self.task_impl.reference_target().copy(), nominal_pose=self.ee_pose(),
+                                     grasp_points=self.grasp_points())
+            pose = self.reference_provider.estimate(scene).pose
+        self.reference_pose = np.asarray(pose, dtype=np.float64)
+        self._reference_errors.append(reference_error(self.reference_pose, self.task_impl.reference_target()))
+
+    def estimate_object(self, obj: str) -> np.ndarray:
+        """World pose of the scene object ``obj`` (``"platform"``: the hole frame; ``"peg"``: the free
+        peg's grasp frame) estimated by its point-cloud provider from the external depth cameras'
+        cloud segmented to the object's body (:meth:`Task.object_body`); a fresh seed each call.
+
+        The prior that resolves the estimators' symmetries (the square hole's and peg's 4-fold yaw,
+        a board seen upside down) is what a deployed robot has: its own TCP pose (the task's frames
+        are within ~10 deg of it at every start pose)."""
+        provider = self._object_providers[obj]
+        provider.reset(int(self.np_random.integers(2**31)))
+        points, colors = self.point_cloud(body=self.task_impl.object_body(obj))
+        scene = SceneObservation(points=points, colors=colors, nominal_pose=self.ee_pose(), grasp_points=self.grasp_points())
+        return np.asarray(provider.estimate(scene).pose, dtype=np.float64)
 
     def _reset_stats(self) -> None:
         self._max_depth = -np.inf
@@ -515,6 +565,8 @@ class EquiContactEnv(gym.Env):
             "max_force": self._max_force,  # episode peak |f| (200 Hz samples), N
             "max_penetration": self._max_penetration,  # episode peak contact penetration, m
             "commanded_pose": self._g_adm.copy(),
+            # (mm, deg) of each reference estimate of the episode against the true frame (up to the 4-fold yaw)
+            "reference_errors": [tuple(e) for e in self._reference_errors],
         }
         info.update(self.task_impl.info())
         return info
@@ -525,11 +577,12 @@ class EquiContactEnv(gym.Env):
             return None
         return self._cameras.rgb(self.data, sc.RENDER_CAMERA, self.render_size)
 
-    def point_cloud(self, segment: bool = True, size: int = 128, cameras=sc.EXTERNAL_CAMERAS):
+    def point_cloud(self, segment: bool = True, size: int = 128, cameras=sc.EXTERNAL_CAMERAS, body: int | None = None):
         """World-frame points ``(N, 3)`` and colours ``(N, 3)`` in [0, 1] from the external depth
-        cameras (:meth:`.sensors.Cameras.point_cloud`). ``segment=True`` keeps only the platform
-        (board, hole, tape) pixels."""
-        return self._cameras.point_cloud(self.data, cameras, size, self._platform_body if segment else None)
+        cameras (:meth:`.sensors.Cameras.point_cloud`). ``segment=True`` keeps only the pixels of
+        ``body`` (default the platform: board, hole, tape)."""
+        keep = (self._platform_body if body is None else int(body)) if segment else None
+        return self._cameras.point_cloud(self.data, cameras, size, keep)
 
     def grasp_points(self, n: int = 512) -> np.ndarray:
         """Points ``(n, 3)`` on the surfaces of the held tool (peg, fingers, hand) in the TCP frame:

@@ -30,7 +30,8 @@ __all__ = [
     "RENDER_SIZE_RANGE",
     "check_cameras",
     "check_choice",
-    "check_reference_for_task",
+    "check_object_references",
+    "check_peg_reference",
     "check_reference_noise",
     "check_int",
     "check_number",
@@ -157,13 +158,30 @@ def parse_reference(value: Any, name: str) -> tuple[str, str | None]:
     raise UserError(f"{name}: unknown reference {value!r}; choose one of {choices}.")
 
 
-def check_reference_for_task(value: Any, task: str, name: str) -> tuple[str, str | None]:
-    """:func:`parse_reference`, and refuse the point-cloud providers for a task whose reference
-    frame is not the platform's (``Task.point_cloud_reference``, e.g. the pick task's peg frame)."""
-    from .tasks import get_task_class
-
+def check_peg_reference(value: Any, name: str) -> str:
+    """The checkpoint of a peg provider: ``"diffedf:<checkpoint>"`` (only Diff-EDF estimates the peg)."""
     kind, checkpoint = parse_reference(value, name)
-    if kind in POINT_CLOUD_REFERENCES and not get_task_class(task).point_cloud_reference:
-        raise UserError(f"{name}: task={task!r} needs a provider of its own reference frame ('ground_truth' or 'noisy'); "
-                        f"{value!r} estimates the platform from point clouds.")
-    return kind, checkpoint
+    if kind != "diffedf":
+        raise UserError(f"{name}: only a Diff-EDF model estimates the free peg; use diffedf:<checkpoint> "
+                        "(train one with `lerobot-equicontact train-edf --object peg --output-dir DIR`), got {value!r}.")
+    return checkpoint
+
+
+def check_object_references(point_cloud: bool, peg_reference: Any, task_cls: Any, name: str, peg_name: str) -> None:
+    """The rule pairing the two providers: a point-cloud ``reference`` (``point_cloud``) estimates the
+    task's :attr:`Task.reference_objects`, the peg by ``peg_reference`` (required then, refused otherwise)."""
+    if not point_cloud:
+        if peg_reference is not None:
+            raise UserError(f"{peg_name}: only used with a point-cloud {name} ('registration' or 'diffedf:<checkpoint>'); "
+                            f"drop it, or set {name} to one of them.")
+        return
+    objects = task_cls.reference_objects
+    if not objects:
+        raise UserError(f"{name}: task={task_cls.name!r} needs a provider of its own reference frame ('ground_truth' or "
+                        "'noisy'); the point-cloud providers estimate the platform and the peg, not this task's frame.")
+    if "peg" in objects and peg_reference is None:
+        raise UserError(f"{peg_name}: task={task_cls.name!r} estimates the free peg from point clouds; give {peg_name}="
+                        "diffedf:<checkpoint> (train one with `lerobot-equicontact train-edf --object peg --output-dir DIR`), "
+                        f"or set {name}=ground_truth.")
+    if "peg" not in objects and peg_reference is not None:
+        raise UserError(f"{peg_name}: task={task_cls.name!r} has no free peg to estimate; drop it.")

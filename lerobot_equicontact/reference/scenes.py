@@ -4,7 +4,9 @@
 (:meth:`EquiContactEnv.point_cloud`, segmented platform) for randomized platform poses, like the
 paper's Diff-EDF data: "10 samples of the flat platform and 10 samples of the tilted platform, both
 translationally and rotationally randomized". :func:`synthetic_scenes` does the same from the
-analytic template (:mod:`.template`) without MuJoCo.
+analytic template (:mod:`.template`) without MuJoCo. :func:`simulated_peg_scenes` renders the
+``pick_place`` scene's free peg instead (segmented peg, its grasp frame), standing on the pick board
+and held between the fingers, for a peg Diff-EDF.
 """
 
 from __future__ import annotations
@@ -95,3 +97,44 @@ def synthetic_scenes(num_scenes: int = 20, seed: int = 0, occlusion: float = 0.1
         pts, col = synthetic_scene(pose, n_points=2500, seed=seed + i, occlusion=occlusion * (i % 2))
         out.append(TrainingScene(points=pts, colors=col, pose=pose))
     return out
+
+
+def simulated_peg_scenes(num_scenes: int = 20, seed: int = 0, progress: bool = False,
+                         image_size: int = 128) -> list[TrainingScene]:
+    """Segmented peg clouds from the ``pick_place`` scene's external cameras, with the peg's grasp
+    frame (``PickTask.peg_pose``): the first half standing where the task places it (random
+    position and yaw on the pick board), the second half held, lifted by the scripted expert at
+    the moment the task switches to placing (the fingers hide its upper part), as the pipeline
+    estimates it before picking and after the grasp.
+    """
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from lerobot_equicontact.envs import EquiContactEnv
+
+    env = EquiContactEnv(task="pick_place", embodiment="floating", cameras=())
+    task = env.task_impl
+    scenes = []
+    n_standing = (num_scenes + 1) // 2
+    it = range(num_scenes)
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(it, desc="render peg scenes", unit="scene")
+    try:
+        for i in it:
+            obs, _ = env.reset(seed=seed + i)
+            if i >= n_standing:
+                expert = task.make_expert(env, seed=seed + i)
+                expert.reset(seed + i)
+                for _ in range(env.max_episode_steps):
+                    if task.stage != "pick":
+                        break
+                    obs, *_ = env.step(expert.act(obs))
+                else:  # pragma: no cover - the expert picks > 95 % of the time
+                    continue
+            pts, col = env.point_cloud(body=task.object_body("peg"), size=image_size)
+            scenes.append(TrainingScene(points=pts, colors=col, pose=task.peg_pose()))
+    finally:
+        env.close()
+    return scenes

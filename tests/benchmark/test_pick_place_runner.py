@@ -102,6 +102,21 @@ def test_cli_bad_policy_path_is_one_line(tmp_path):
     assert lines[-1].startswith("error: --pick-policy:") and "Traceback" not in proc.stderr
 
 
+@pytest.mark.parametrize("extra,match", [
+    (["--reference", "registration"], "error: --peg-reference: task='pick_place' estimates the free peg"),
+    (["--reference", "diffedf:./no_such_edf", "--peg-reference", "diffedf:./no_such_peg"], "error: --reference:"),
+    (["--peg-reference", "diffedf:./no_such_peg"], "error: --peg-reference: only used with a point-cloud --reference"),
+])
+def test_cli_bad_reference_is_one_line_before_loading_policies(tmp_path, extra, match):
+    proc = subprocess.run([str(Path(sys.executable).parent / "lerobot-equicontact"), "pick-place", "--pick-policy",
+                           str(tmp_path / "nope"), "--place-policy", str(tmp_path / "nope"), "--output-dir", str(tmp_path / "o"),
+                           "--episodes", "1", *extra], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert lines[-1].startswith(match), lines[-1]
+    assert "Traceback" not in proc.stderr and not (tmp_path / "o").exists()
+
+
 TINY = ["--steps=2", "--batch_size=2", "--num_workers=0", "--save_freq=2", "--log_freq=1", "--policy.device=cpu",
         "--policy.push_to_hub=false", "--wandb.enable=false", "--policy.pretrained_backbone_weights=null",
         "--policy.text_encoder=null", "--policy.dim_model=32", "--policy.n_heads=2", "--policy.dim_feedforward=64",

@@ -52,7 +52,10 @@ def env():
                                r"'registration', 'diffedf:"),
         ({"reference": "diffedf:"}, r"--env\.reference: 'diffedf:' names no checkpoint.*user/name"),
         ({"reference": "diffedf"}, r"--env\.reference: 'diffedf' names no checkpoint"),
-        ({"task": "pick", "reference": "registration"}, r"--env\.reference: task='pick' needs a provider"),
+        ({"task": "pick", "reference": "registration"}, r"--env\.peg_reference: task='pick' estimates the free peg"),
+        ({"task": "wipe", "reference": "registration"}, r"--env\.reference: task='wipe' needs a provider"),
+        ({"task": "pick", "reference": "registration", "peg_reference": "noisy"},
+         r"--env\.peg_reference: only a Diff-EDF model estimates the free peg"),
         ({"reference_position_noise": float("nan")}, r"--env\.reference_position_noise: expected a finite number >= 0"),
         ({"reference_position_noise": -0.01}, r"--env\.reference_position_noise"),
         ({"reference_rotation_noise_deg": 270.0}, r"--env\.reference_rotation_noise_deg: .*<= 180"),
@@ -124,7 +127,8 @@ def test_envconfig_diffedf_missing_directory_names_the_flag_and_the_directory(tm
         ({"render_mode": "human"}, r"render_mode: unknown 'human'"),
         ({"reference": "foo"}, r"reference: unknown reference 'foo'; choose one of 'ground_truth'"),
         ({"reference": "diffedf:"}, r"reference: 'diffedf:' names no checkpoint"),
-        ({"task": "pick", "reference": "diffedf:user/name"}, r"reference: task='pick' needs a provider"),
+        ({"task": "pick", "reference": "diffedf:user/name"}, r"peg_reference: task='pick' estimates the free peg"),
+        ({"task": "screw", "reference": "diffedf:user/name"}, r"reference: task='screw' needs a provider"),
     ],
 )
 def test_env_bad_constructor_argument_raises_user_error(kwargs, match):

@@ -148,8 +148,92 @@ def test_failure_reasons_name_the_stage():
         env.close()
 
 
-def test_pick_place_needs_a_privileged_provider():
+class _ExactObject:
+    """A point-cloud provider that checks it was given its object's segmented cloud (the cloud lies on
+    the object: within its extent of the true pose) and returns the true pose: the composition of the
+    pick_place frames is then testable exactly."""
+
+    needs_point_cloud = True
+
+    def __init__(self, true_pose, extent):
+        self.true_pose, self.extent, self.calls = true_pose, extent, 0
+
+    def reset(self, seed=None):
+        pass
+
+    def estimate(self, scene):
+        from lerobot_equicontact.reference import ReferenceEstimate
+
+        pose = self.true_pose()
+        assert scene.points is not None and len(scene.points) >= 30 and scene.nominal_pose is not None
+        assert np.linalg.norm(scene.points - pose[:3, 3], axis=1).max() < self.extent
+        self.calls += 1
+        return ReferenceEstimate(pose=pose.copy())
+
+
+def _exact_providers():
+    from lerobot_equicontact.reference import ReferenceProvider
+
+    holder = {}
+    ReferenceProvider.register(_ExactObject)  # an ABC: the env accepts registered providers
+    platform = _ExactObject(lambda: holder["env"].platform_pose, 0.2)  # the 18 cm board around the hole
+    peg = _ExactObject(lambda: holder["env"].task_impl.peg_pose(), 0.1)  # the 9 cm peg from its tip
+    return holder, platform, peg
+
+
+def test_point_cloud_frames_are_composed_from_the_platform_and_the_held_peg():
+    """With point-cloud providers the pick frame is the peg's estimate and the place frame
+    ``H_est @ P_est^-1 @ ee``: with exact estimates exactly the true ``H @ grasp^-1``; each estimate
+    sees only its object's pixels, and the errors land in ``info["reference_errors"]``."""
+    holder, platform, peg = _exact_providers()
+    env = make_env(reference=platform, peg_reference=peg)
+    holder["env"] = env
+    try:
+        trace = run_expert(env, 3)
+        np.testing.assert_allclose(geo.pos_rot6d_to_pose(trace[0][0]["reference_pose"].astype(np.float64)),
+                                   env.task_impl.peg_start_pose, atol=1e-6)
+        k = next(i for i, (o, _) in enumerate(trace) if o["stage"][0] == 1.0)
+        obs, info = trace[k]
+        expected = env.platform_pose @ geo.se3_inverse(info["grasp"])
+        np.testing.assert_allclose(geo.pos_rot6d_to_pose(obs["reference_pose"].astype(np.float64)), expected, atol=1e-6)
+        assert (platform.calls, peg.calls) == (1, 2)  # the peg at reset and held at the switch, the platform at the switch
+        errors = trace[-1][1]["reference_errors"]
+        assert len(errors) == 2 and np.allclose(errors, 0.0, atol=1e-3), errors
+        assert trace[-1][1]["is_success"]
+    finally:
+        env.close()
+
+
+def test_reference_errors_measure_a_wrong_estimate_up_to_the_square_symmetry():
+    from lerobot_equicontact.envs.core import reference_error
+
+    rng = np.random.default_rng(0)
+    true = geo.se3_exp(rng.normal(size=6))
+    turned = true @ geo.make_pose(geo.rot_z(np.pi / 2), np.zeros(3))  # the same square frame
+    assert np.allclose(reference_error(turned, true), 0.0, atol=1e-6)
+    off = true @ geo.make_pose(geo.rot_x(np.deg2rad(3.0)), np.array([0.004, 0.0, 0.003]))
+    mm, deg = reference_error(off, true)
+    assert mm == pytest.approx(5.0, abs=1e-6) and deg == pytest.approx(3.0, abs=1e-6)
+
+
+def test_pick_place_needs_the_peg_provider_with_point_clouds():
     from lerobot_equicontact.errors import UserError
 
-    with pytest.raises(UserError, match="reference"):
+    with pytest.raises(UserError, match="peg_reference: task='pick_place' estimates the free peg"):
         make_env(reference="registration")
+    with pytest.raises(UserError, match="peg_reference: only used with a point-cloud reference"):
+        make_env(reference="ground_truth", peg_reference="diffedf:./nowhere")
+    with pytest.raises(UserError, match="only a Diff-EDF model estimates the free peg"):
+        make_env(reference="registration", peg_reference="registration")
+
+
+def test_env_config_checks_the_peg_reference_at_parse_time(tmp_path):
+    from lerobot_equicontact.envs.configs import EquiContactEnvConfig
+    from lerobot_equicontact.errors import UserError
+
+    with pytest.raises(UserError, match="--env.peg_reference: task='insert' has no free peg"):
+        EquiContactEnvConfig(reference="registration", peg_reference="diffedf:./x")
+    with pytest.raises(UserError, match="--env.peg_reference"):
+        EquiContactEnvConfig(task="pick_place", reference="registration", peg_reference=f"diffedf:{tmp_path}/missing")
+    with pytest.raises(UserError, match="--env.reference: task='screw' needs a provider of its own"):
+        EquiContactEnvConfig(task="screw", reference="registration")

@@ -93,9 +93,10 @@ def test_sampler_is_left_equivariant_with_fixed_seed():
     torch.testing.assert_close(out_g, g @ out, atol=1e-6, rtol=1e-6)
 
 
-@pytest.mark.parametrize("dtype,atol", [(torch.float64, 1e-6), (torch.float32, 2e-3)])
-def test_provider_estimate_is_left_equivariant_untrained(dtype, atol):
-    provider = DiffEDFReference(_tiny_model(dtype))
+@pytest.mark.parametrize("dtype,atol,init", [(torch.float64, 1e-6, {}), (torch.float32, 2e-3, {}),
+                                             (torch.float64, 1e-6, {"init_axis": "long", "init_offset": (0.0, 0.01, 0.04)})])
+def test_provider_estimate_is_left_equivariant_untrained(dtype, atol, init):
+    provider = DiffEDFReference(_tiny_model(dtype, **init))
     pts, col, g_true = _scene(5)
     g = _rand_g(5)
     provider.reset(7)
@@ -179,3 +180,21 @@ def test_from_pretrained_with_a_hub_repo_id_goes_through_the_hub_client(monkeypa
 def test_provider_without_a_model_warns_that_it_is_untrained():
     with pytest.warns(UserWarning, match="UNTRAINED"):
         DiffEDFReference(config=DiffEDFConfig(**TINY))
+
+
+def test_peg_config_starts_the_samples_along_the_long_axis_at_the_tip():
+    """``object_config("peg")``: the initial frames' z runs along a peg-like cloud's long axis, signed by
+    the nominal pose, their origins ``init_offset`` from the centroid towards the tip."""
+    from lerobot_equicontact.reference.diffedf.config import PEG_TIP_FROM_CENTROID, object_config
+
+    rng = np.random.default_rng(0)
+    g = _rand_g(9)
+    local = np.c_[rng.uniform(-0.0125, 0.0125, (800, 2)), rng.uniform(-0.09, 0.0, 800)]  # peg frame: tip at z=0
+    cfg = object_config("peg", **{k: v for k, v in TINY.items() if k != "trim"}, init_tilt=0.0, sigma_trans=1e-6)
+    provider = DiffEDFReference(DiffEDFModel(cfg).double().eval())
+    T = provider.initial_poses(geo.transform_points(g, local), g, torch.Generator().manual_seed(0)).numpy()
+    np.testing.assert_allclose(T[:, :3, 2], np.tile(g[:3, 2], (len(T), 1)), atol=0.02)  # z along the peg (sampled cloud: ~1 deg), signed like the nominal
+    tip = geo.transform_points(g, np.array([[0.0, 0.0, local[:, 2].mean() + PEG_TIP_FROM_CENTROID]]))[0]
+    np.testing.assert_allclose(T[:, :3, 3], np.tile(tip, (len(T), 1)), atol=2e-3)
+    with pytest.raises(ValueError, match="init_axis"):
+        DiffEDFConfig(init_axis="short")

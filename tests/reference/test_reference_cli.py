@@ -53,3 +53,30 @@ def test_train_edf_cli_help_and_bad_arguments(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error:") and "--steps" in err[0] and "must be >= 1" in err[0]
     assert not (tmp_path / "edf").exists()
+
+
+def test_train_edf_cli_trains_a_peg_model_from_pick_place_scenes(tmp_path, capsys):
+    """``--object peg``: standing and held peg clouds with the peg's grasp frames; the checkpoint is a
+    peg model (long-axis initialisation, the peg's query points) that ``peg_reference`` loads."""
+    pytest.importorskip("mujoco")
+    from lerobot_equicontact.cli.main import main
+    from lerobot_equicontact.reference.diffedf import DiffEDFReference
+    from lerobot_equicontact.reference.diffedf.config import PEG_QUERY_POINTS
+
+    out = tmp_path / "peg"
+    assert main(["train-edf", "--object", "peg", "--output-dir", str(out), "--num-scenes", "2", "--steps", "2"]) == 0
+    log = json.loads((out / "training_log.json").read_text())
+    poses = np.asarray(log["scene_poses"])
+    assert poses.shape == (2, 4, 4)
+    assert poses[1, 2, 3] > poses[0, 2, 3] + 0.04  # the second scene's peg is held, lifted off the pick board
+    assert np.allclose(poses[:, :3, 2], [0, 0, -1], atol=0.2)  # the grasp frame's z points down the peg, to its tip
+    provider = DiffEDFReference.from_pretrained(str(out))
+    assert provider.config.init_axis == "long" and provider.config.query_points == PEG_QUERY_POINTS
+    assert provider.config.extra["object"] == "peg"
+    assert "Diff-EDF (peg)" in capsys.readouterr().out
+
+    from lerobot_equicontact.errors import USER_ERROR_EXIT
+
+    assert main(["train-edf", "--object", "peg", "--source", "synthetic", "--output-dir", str(tmp_path / "x")]) == USER_ERROR_EXIT
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--object peg" in err[0] and "--source synthetic" in err[0]

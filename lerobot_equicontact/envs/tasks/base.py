@@ -9,8 +9,10 @@ instability, safety stop, time limit). A task says only what differs between tas
 * **reset**: :meth:`sample_start` (tool start pose in the frame :meth:`start_frame`, the platform
   frame by default), :meth:`sample` (random task state, drawn before the robot is placed) and
   :meth:`place` (after it);
-* **reference frame**: :meth:`reference_target`, the world pose a reference provider estimates,
-  and :meth:`reference_changed` for a chained task whose next stage has a new one;
+* **reference frame**: :meth:`reference_target`, the world pose a privileged provider is given,
+  :meth:`estimate_reference` composing it from the point-cloud estimates of its
+  :attr:`reference_objects` (:meth:`object_body` segments each), and :meth:`reference_changed` for
+  a chained task whose next stage has a new one;
 * **success / failure**: :meth:`success_condition` (true on the steps that count towards the
   success hold) and :meth:`truncation_reason` (the named reason of a timed-out episode);
 * **observations / actions**: :attr:`observation_dims` and :attr:`action_columns` beyond the
@@ -44,9 +46,10 @@ class Task:
     observation_dims: ClassVar[dict[str, int]] = {}
     #: extra ``reset(options=...)`` keys the task accepts
     reset_options: ClassVar[frozenset[str]] = frozenset()
-    #: whether the point-cloud providers (registration, Diff-EDF of the platform) estimate this
-    #: task's reference frame; otherwise only the privileged ones (ground truth, noisy) do
-    point_cloud_reference: ClassVar[bool] = True
+    #: the scene objects (``"platform"``, ``"peg"``) whose point-cloud estimates the task's reference
+    #: frame is composed from (:meth:`estimate_reference`); empty: only the privileged providers
+    #: (ground truth, noisy) give it
+    reference_objects: ClassVar[tuple[str, ...]] = ("platform",)
     #: the scripted expert, ``"module:Class"``
     expert: ClassVar[str] = ""
     #: whether the arm's inner loop shapes the TCP's apparent inertia against external wrenches
@@ -113,6 +116,18 @@ class Task:
     def reference_target(self) -> np.ndarray:
         """World pose of the task's reference frame (what a provider estimates)."""
         return self.env.platform_pose
+
+    def object_body(self, obj: str) -> int:
+        """The body id whose pixels the external cameras' cloud keeps when ``obj`` (one of
+        :attr:`reference_objects`) is estimated."""
+        if obj == "platform":
+            return self.env.model.body("platform").id
+        raise ValueError(f"object_body: task {self.name!r} has no object {obj!r}.")
+
+    def estimate_reference(self, estimate) -> np.ndarray:
+        """The reference frame from point-cloud estimates: ``estimate(obj)`` is the world pose of
+        ``obj`` (:meth:`EquiContactEnv.estimate_object`). Default: the platform's frame."""
+        return estimate("platform")
 
     def reference_changed(self) -> bool:
         """True once, on the step at which the task's reference frame changes (a chained task's

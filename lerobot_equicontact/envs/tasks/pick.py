@@ -203,7 +203,7 @@ class PickTask(Task):
     action_columns = (("gripper.cmd", 0.0, 1.0),)  # teleop.action_keys.GRIPPER_KEY
     observation_dims = {"gripper": 1}
     reset_options = frozenset({"peg_pose"})
-    point_cloud_reference = False  # the providers of point clouds estimate the platform, not the peg
+    reference_objects = ("peg",)  # the grasp frame: a peg Diff-EDF (peg_reference) estimates it
     expert = "lerobot_equicontact.envs.pick_expert:ScriptedPickExpert"
 
     def __init__(self, env):
@@ -257,6 +257,12 @@ class PickTask(Task):
 
     def reference_target(self) -> np.ndarray:
         return self.peg_start_pose  # the peg's grasp frame
+
+    def object_body(self, obj: str) -> int:
+        return int(self.state.peg_body) if obj == "peg" else super().object_body(obj)
+
+    def estimate_reference(self, estimate) -> np.ndarray:
+        return estimate("peg")
 
     # ------------------------------------------------------------------ actions
     def parse_action_columns(self, values: np.ndarray, first_index: int, clip: bool) -> float:

@@ -31,8 +31,10 @@ Failure reasons of a timed-out episode: ``pick_timeout`` / ``pick_peg_fallen`` (
 ``place_peg_dropped`` (placing, the peg no longer between both fingers and not in the hole),
 ``place_jam`` (the peg's tip entered the hole), ``place_timeout``.
 
-The point-cloud providers estimate the platform, not the peg (as for ``pick``): only
-``ground_truth`` and ``noisy`` are accepted.
+Reference frames from point clouds (``reference`` a point-cloud provider of the platform, and
+``peg_reference`` a peg Diff-EDF, ``train-edf --object peg``): the pick frame is the peg's estimate
+at reset; the place frame is composed at the switch from the platform's estimate and a fresh
+estimate of the held peg (:meth:`PickPlaceTask.estimate_reference`).
 """
 
 from __future__ import annotations
@@ -76,6 +78,7 @@ class PickPlaceTask(PickTask):
 
     name: ClassVar[str] = "pick_place"
     prompt_set = "pih_pick"  # the first stage's; each stage's policy keeps its own prompt
+    reference_objects = ("platform", "peg")
     observation_dims = {"gripper": 1, "stage": 1}
     expert = "lerobot_equicontact.envs.pick_place_expert:ScriptedPickPlaceExpert"
 
@@ -123,6 +126,16 @@ class PickPlaceTask(PickTask):
 
     def reference_target(self) -> np.ndarray:
         return self.peg_start_pose if self.stage == "pick" else self.place_target()
+
+    def estimate_reference(self, estimate) -> np.ndarray:
+        """Picking: the peg's estimated grasp frame. Placing: ``H_est @ T_est^-1`` with the platform's
+        estimate ``H_est`` and the grasp the robot believes it made, ``T_est = ee^-1 @ P_est`` from a
+        fresh estimate ``P_est`` of the held peg (the external cameras see it between the fingers)."""
+        if self.stage == "pick":
+            return estimate("peg")
+        H, P = estimate("platform"), estimate("peg")
+        with geo.checks_disabled():
+            return H @ geo.se3_inverse(P) @ self.env.ee_pose()
 
     def reference_changed(self) -> bool:
         changed, self._changed = self._changed, False

@@ -134,7 +134,7 @@ class ScrewTask(Task):
     prompt_set = "screw"
     # the point-cloud providers' template is the square hole, unmeasured on this round threaded one;
     # the paper evaluates screwing with known (ground-truth) reference frames
-    point_cloud_reference = False
+    reference_objects = ()
     expert = "lerobot_equicontact.envs.screw_expert:ScriptedScrewExpert"
     #: the engaged thread is a weld (a rigid internal constraint): the arm's inertia shaping feeds
     #: its one-step-old constraint torques back and diverges (0/20, 300-600 N over-force); without

@@ -132,7 +132,7 @@ class WipeTask(Task):
     prompt_set = "wipe"
     observation_dims = {"erased_fraction": 1}
     reset_options = frozenset({"marker_line"})
-    point_cloud_reference = False  # the point-cloud providers estimate a holed board, not a whiteboard
+    reference_objects = ()  # the point-cloud providers estimate a holed board, not a whiteboard
     expert = "lerobot_equicontact.envs.wipe_expert:ScriptedWipeExpert"
 
     def __init__(self, env):

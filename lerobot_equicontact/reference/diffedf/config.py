@@ -14,6 +14,17 @@ DEFAULT_QUERY_POINTS: tuple[tuple[float, float, float], ...] = (
     (0.02, 0.0, -0.02), (0.0, 0.02, -0.02), (-0.02, 0.0, -0.02), (0.0, -0.02, -0.02),
 )
 
+# Query keypoints of the peg model, in the peg's grasp frame (origin at the centre of the tip face,
+# ``z`` along the peg towards the tip, so the peg occupies ``-PEG_LENGTH <= z <= 0``): the tip
+# centre, points on the axis and on the side faces' centre lines along the peg.
+PEG_QUERY_POINTS: tuple[tuple[float, float, float], ...] = (
+    (0.0, 0.0, 0.0), (0.0, 0.0, -0.03), (0.0, 0.0, -0.06),
+    (0.0125, 0.0, -0.015), (0.0, 0.0125, -0.015), (-0.0125, 0.0, -0.015), (0.0, -0.0125, -0.015),
+    (0.0125, 0.0, -0.05), (0.0, 0.0125, -0.05), (-0.0125, 0.0, -0.05), (0.0, -0.0125, -0.05),
+)
+#: the objects a Diff-EDF model can be trained for (``train-edf --object``)
+OBJECTS = ("platform", "peg")
+
 
 @dataclass
 class DiffEDFConfig:
@@ -56,6 +67,10 @@ class DiffEDFConfig:
     num_steps: int = 30
     langevin_noise: float = 0.3  # fraction of the DDPM-like fresh noise added per step (0 = DDIM)
     init_tilt: float = 0.15  # rad, tilt noise of the initial poses around the principal frame
+    # the initial frame's z axis: the cloud's smallest-variance axis ("normal", a board) or its
+    # largest ("long", a peg), and the reference origin's offset from the centroid in that frame
+    init_axis: str = "normal"
+    init_offset: tuple = (0.0, 0.0, 0.0)
     # post-processing: the paper drops the 2 lowest/highest energies and averages the other 16
     # (trim=2, keep_best=None); our energy ranks samples well, so by default the 6 lowest-energy
     # samples are averaged (measured on held-out sim scenes: yaw RMSE 31 -> 10 deg, docs/benchmarks.md)
@@ -70,6 +85,11 @@ class DiffEDFConfig:
     def __post_init__(self) -> None:
         self.query_points = tuple(tuple(float(c) for c in q) for q in self.query_points)
         self.tip_offset = tuple(float(c) for c in self.tip_offset)
+        self.init_offset = tuple(float(c) for c in self.init_offset)
+        if self.init_axis not in ("normal", "long"):
+            raise ValueError(f"DiffEDFConfig.init_axis: expected 'normal' or 'long', got {self.init_axis!r}.")
+        if len(self.init_offset) != 3:
+            raise ValueError("DiffEDFConfig.init_offset: expected (x, y, z) in metres.")
         if any(len(q) != 3 for q in self.query_points) or not self.query_points:
             raise ValueError("DiffEDFConfig.query_points: expected a non-empty list of (x, y, z) points in metres.")
         if len(self.tip_offset) != 3:
@@ -81,3 +101,21 @@ class DiffEDFConfig:
             raise ValueError(f"DiffEDFConfig: need 0 < sigma_min < sigma_max, got {self.sigma_min}, {self.sigma_max}.")
         if self.num_samples - 2 * self.trim < 1 and self.trim:
             raise ValueError(f"DiffEDFConfig.trim={self.trim} would drop all {self.num_samples} samples.")
+
+
+def object_config(obj: str, **overrides) -> DiffEDFConfig:
+    """The config of a fresh model for ``obj`` (:data:`OBJECTS`): the platform's defaults, or the
+    peg's query points with the initial frame along the peg's long axis, its origin
+    ``PEG_TIP_FROM_CENTROID`` towards the tip from the visible cloud's centroid."""
+    if obj == "platform":
+        return DiffEDFConfig(**overrides)
+    if obj == "peg":
+        kw = dict(query_points=PEG_QUERY_POINTS, init_axis="long", init_offset=(0.0, 0.0, PEG_TIP_FROM_CENTROID))
+        return DiffEDFConfig(**{**kw, **overrides})
+    raise ValueError(f"object: expected one of {', '.join(OBJECTS)}, got {obj!r}.")
+
+
+#: metres from the centroid of the peg's visible points to its tip face (measured in the pick_place
+#: scene: 54 mm standing on the board, 39 mm held between the fingers; the sampler's 30 mm initial
+#: spread covers the difference)
+PEG_TIP_FROM_CENTROID = 0.045

@@ -5,8 +5,9 @@
 1. validate and subsample the cloud (seeded random indices: coordinate-free, hence equivariant);
 2. encode it into the descriptor field;
 3. draw ``num_samples`` (20, as the paper) initial poses around the cloud's principal frame ``F``
-   (centroid; normal = smallest-variance axis, oriented into the board by the third moment or by
-   the nominal pose's z axis when one is given): ``T_k = F Rz(u_k) exp([n_p; n_r])`` with a uniform
+   (centroid; z = the smallest-variance axis, the board's normal, or with ``init_axis="long"`` the
+   largest, a peg's axis; oriented by the third moment or by the nominal pose's z axis when one is
+   given; moved by ``init_offset`` in that frame): ``T_k = F Rz(u_k) exp([n_p; n_r])`` with a uniform
    yaw ``u_k`` and Gaussian offsets; all randomness is seeded and body-frame, so the initial set
    moves with the scene;
 4. denoise them with the score model (:mod:`.sampler`) and rank them by the energy;
@@ -155,8 +156,11 @@ class DiffEDFReference(ReferenceProvider):
         """``(K, 4, 4)`` initial poses around the principal frame (see the module docstring)."""
         cfg, dt = self.config, self._dtype()
         F = principal_frame(points)
+        if cfg.init_axis == "long":  # z along the largest-variance axis: columns (e2, e3, e1), a proper rotation
+            F = F @ geo.make_pose(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]), np.zeros(3))
         if nominal is not None and np.asarray(nominal)[:3, 2] @ F[:3, 2] < 0:
             F = F @ geo.make_pose(geo.rot_x(np.pi), np.zeros(3))
+        F = F @ geo.make_pose(np.eye(3), np.asarray(cfg.init_offset, float))
         K = self.num_samples
         yaw = torch.rand(K, generator=generator, dtype=torch.float64) * (2 * np.pi)
         noise = torch.randn(K, 6, generator=generator, dtype=torch.float64)
