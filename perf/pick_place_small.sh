@@ -2,7 +2,9 @@
 # The full pick-and-place pipeline (issue #16) on the small budget: 30 scripted pick demos and 30
 # insertion demos on the chosen embodiment (default: the arm), each converted to the EE frame and
 # trained with the benchmark's small recipe (G-CompACT, dim 128, 1000 steps, batch 8, 64x64 wrist
-# images), then `lerobot-equicontact pick-place` on flat_in_dist and tilted_30, 20 episodes each.
+# images), then `lerobot-equicontact pick-place` on flat_in_dist and tilted_30, 20 episodes each, with
+# ground-truth frames and with Diff-EDF frames (a platform model: train-edf's default 100 scenes x 3000
+# steps, as the benchmark's; a peg model: train-edf --object peg, 40 scenes x 3000 steps).
 # Stages whose outputs exist are skipped (rerun to resume). Usage: perf/pick_place_small.sh WORK_DIR [arm|floating]
 set -e
 : "${1:?usage: perf/pick_place_small.sh WORK_DIR [arm|floating]}"
@@ -26,4 +28,15 @@ date
 $V/lerobot-equicontact pick-place --pick-policy train_pick/checkpoints/last/pretrained_model \
   --place-policy train_place/checkpoints/last/pretrained_model --embodiment $EMB --image-size 64 \
   --presets flat_in_dist tilted_30 --episodes 20 --seed 1000 --output-dir pick_place_gt
+date
+[ -f edf_platform/model.safetensors ] || $V/lerobot-equicontact train-edf --num-scenes 100 --steps 3000 --seed 0 --threads 1 --output-dir edf_platform > edf_platform.log 2>&1 &
+[ -f edf_peg/model.safetensors ] || $V/lerobot-equicontact train-edf --object peg --num-scenes 40 --steps 3000 --seed 0 --threads 1 --output-dir edf_peg > edf_peg.log 2>&1 &
+wait
+for preset in flat_in_dist tilted_30; do
+  $V/lerobot-equicontact pick-place --pick-policy train_pick/checkpoints/last/pretrained_model \
+    --place-policy train_place/checkpoints/last/pretrained_model --embodiment $EMB --image-size 64 \
+    --presets $preset --episodes 20 --seed 1000 --threads 1 --output-dir pick_place_diffedf \
+    --reference diffedf:edf_platform --peg-reference diffedf:edf_peg > pick_place_diffedf_$preset.log 2>&1 &
+done
+wait
 date
