@@ -204,6 +204,32 @@ def test_point_cloud_frames_are_composed_from_the_platform_and_the_held_peg():
         env.close()
 
 
+def test_diffedf_models_of_platform_and_peg_run_in_the_env():
+    """The real providers on the env's clouds (tiny untrained models, so only the plumbing is
+    checked): the peg model gets the peg's segmented cloud at reset, its estimate is the
+    observed reference frame, and its error against the true grasp frame is recorded."""
+    torch = pytest.importorskip("torch")
+    from lerobot_equicontact.reference.diffedf import DiffEDFModel, DiffEDFReference
+    from lerobot_equicontact.reference.diffedf.config import object_config
+
+    torch.manual_seed(0)
+    tiny = dict(hidden_irreps="4x0e+2x1o", field_irreps="4x0e+2x1o", num_nodes=32, k_neighbors=6, k_query=6,
+                radial_hidden=8, score_hidden=16, num_samples=4, num_steps=2, keep_best=2)
+    platform = DiffEDFReference(DiffEDFModel(object_config("platform", **tiny)))
+    peg = DiffEDFReference(DiffEDFModel(object_config("peg", **tiny)))
+    env = make_env(reference=platform, peg_reference=peg)
+    try:
+        obs, info = env.reset(seed=0)
+        ref = geo.pos_rot6d_to_pose(obs["reference_pose"].astype(np.float64))
+        assert len(info["reference_errors"]) == 1
+        mm, deg = info["reference_errors"][0]
+        true = env.task_impl.peg_start_pose
+        assert mm == pytest.approx(np.linalg.norm(ref[:3, 3] - true[:3, 3]) * 1000, abs=0.01)
+        assert mm < 150 and 0 <= deg <= 180  # untrained, but started on the peg's cloud
+    finally:
+        env.close()
+
+
 def test_reference_errors_measure_a_wrong_estimate_up_to_the_square_symmetry():
     from lerobot_equicontact.envs.core import reference_error
 
