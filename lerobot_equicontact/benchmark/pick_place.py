@@ -184,12 +184,13 @@ def run_episode(env, policy: ChainedPolicy, env_pre, env_post, seed: int, render
 
 CSV_FIELDS = ("episode", "seed", "success", "failure_reason", "picked", "switch_step", "transit_steps", "steps",
               "grasp_offset_mm", "pick_ref_error_mm", "pick_ref_error_deg", "place_ref_error_mm", "place_ref_error_deg",
+              "place_platform_error_mm", "place_platform_error_deg", "held_peg_error_mm", "held_peg_error_deg",
               "peg_tip_depth_mm", "peg_tip_lateral_mm", "max_force_n")
 
 
 def episode_row(i: int, seed: int, info: dict, transit_steps: int = 0) -> dict:
     g = np.asarray(info["grasp"])
-    errors = info["reference_errors"]
+    errors, objects = info["reference_errors"], info["object_errors"]
     return {
         "episode": i, "seed": seed, "success": int(bool(info["is_success"])),
         "failure_reason": info["failure_reason"] or "", "picked": int(info["switch_step"] >= 0),
@@ -198,6 +199,9 @@ def episode_row(i: int, seed: int, info: dict, transit_steps: int = 0) -> dict:
         # the env's reference estimates against the true frames: the pick frame at reset, the place frame at the switch
         **{f"{stage}_ref_error_{unit}": (f"{errors[k][j]:.2f}" if k < len(errors) else "")
            for k, stage in enumerate(("pick", "place")) for j, unit in enumerate(("mm", "deg"))},
+        # with point-cloud providers, the place frame's inputs: the platform and the held peg (its raw estimate)
+        **{f"{name}_error_{unit}": (f"{objects[k][j + 1]:.2f}" if k < len(objects) else "")
+           for k, name in ((1, "place_platform"), (2, "held_peg")) for j, unit in enumerate(("mm", "deg"))},
         "peg_tip_depth_mm": f"{info['peg_tip_depth'] * 1000:.1f}", "peg_tip_lateral_mm": f"{info['peg_tip_lateral'] * 1000:.2f}",
         "max_force_n": f"{info['max_force']:.1f}",
     }

@@ -239,6 +239,7 @@ class EquiContactEnv(gym.Env):
         self._instabilities = 0
         self._needs_reset = True
         self._reference_errors: list[tuple[float, float]] = []
+        self._object_errors: list[tuple[str, float, float]] = []
         self._reset_stats()
 
     @property
@@ -367,7 +368,7 @@ class EquiContactEnv(gym.Env):
         self._needs_reset = False
         self._reset_stats()
 
-        self._reference_errors = []
+        self._reference_errors, self._object_errors = [], []
         self._estimate_reference()
         return self._get_obs(), self._info(None)
 
@@ -400,7 +401,9 @@ class EquiContactEnv(gym.Env):
         provider.reset(int(self.np_random.integers(2**31)))
         points, colors = self.point_cloud(body=self.task_impl.object_body(obj))
         scene = SceneObservation(points=points, colors=colors, nominal_pose=self.ee_pose(), grasp_points=self.grasp_points())
-        return np.asarray(provider.estimate(scene).pose, dtype=np.float64)
+        pose = np.asarray(provider.estimate(scene).pose, dtype=np.float64)
+        self._object_errors.append((obj, *reference_error(pose, self.task_impl.object_pose(obj))))
+        return pose
 
     def _reset_stats(self) -> None:
         self._max_depth = -np.inf
@@ -567,6 +570,8 @@ class EquiContactEnv(gym.Env):
             "commanded_pose": self._g_adm.copy(),
             # (mm, deg) of each reference estimate of the episode against the true frame (up to the 4-fold yaw)
             "reference_errors": [tuple(e) for e in self._reference_errors],
+            # (object, mm, deg) of each point-cloud object estimate (Task.estimate_reference's inputs)
+            "object_errors": [tuple(e) for e in self._object_errors],
         }
         info.update(self.task_impl.info())
         return info

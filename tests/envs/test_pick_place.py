@@ -194,12 +194,18 @@ def test_point_cloud_frames_are_composed_from_the_platform_and_the_held_peg():
                                    env.task_impl.peg_start_pose, atol=1e-6)
         k = next(i for i, (o, _) in enumerate(trace) if o["stage"][0] == 1.0)
         obs, info = trace[k]
-        expected = env.platform_pose @ geo.se3_inverse(info["grasp"])
-        np.testing.assert_allclose(geo.pos_rot6d_to_pose(obs["reference_pose"].astype(np.float64)), expected, atol=1e-6)
+        from lerobot_equicontact.envs.tasks.pick_place import parallel_grasp
+
+        ref = geo.pos_rot6d_to_pose(obs["reference_pose"].astype(np.float64))
+        np.testing.assert_allclose(ref, env.platform_pose @ geo.se3_inverse(parallel_grasp(info["grasp"])), atol=1e-6)
         assert (platform.calls, peg.calls) == (1, 2)  # the peg at reset and held at the switch, the platform at the switch
-        errors = trace[-1][1]["reference_errors"]
-        assert len(errors) == 2 and np.allclose(errors, 0.0, atol=1e-3), errors
-        assert trace[-1][1]["is_success"]
+        final = trace[-1][1]
+        errors = final["reference_errors"]
+        # the true grasp obeys the jaws' constraint: the place frame is the true H grasp^-1 within 0.05 mm / 0.1 deg
+        assert len(errors) == 2 and errors[0] == (0.0, 0.0) and errors[1][0] < 0.05 and errors[1][1] < 0.1, errors
+        assert [o for o, *_ in final["object_errors"]] == ["peg", "platform", "peg"]
+        assert np.allclose([e[1:] for e in final["object_errors"]], 0.0, atol=1e-6)
+        assert final["is_success"]
     finally:
         env.close()
 
@@ -228,6 +234,22 @@ def test_diffedf_models_of_platform_and_peg_run_in_the_env():
         assert mm < 150 and 0 <= deg <= 180  # untrained, but started on the peg's cloud
     finally:
         env.close()
+
+
+def test_parallel_grasp_keeps_only_what_the_jaws_leave_free():
+    from lerobot_equicontact.envs.tasks.pick_place import parallel_grasp
+
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        T = geo.make_pose(geo.so3_exp(rng.normal(scale=0.1, size=3)), rng.normal(scale=0.004, size=3))
+        G = parallel_grasp(T)
+        w = geo.so3_log(G[:3, :3])
+        assert abs(G[1, 3]) < 1e-12 and abs(w[0]) < 1e-12 and abs(w[2]) < 1e-12  # centred, faces flat on the pads
+        assert G[0, 3] == T[0, 3] and G[2, 3] == T[2, 3]  # along the pads and along the peg: measured
+        assert w[1] == pytest.approx(geo.so3_log(T[:3, :3])[1])  # the pivot about the closing axis: measured
+        np.testing.assert_allclose(parallel_grasp(G), G, atol=1e-12)  # a projection
+    pivot = geo.make_pose(geo.rot_y(np.deg2rad(4.0)), np.array([0.002, 0.0, 0.003]))
+    np.testing.assert_allclose(parallel_grasp(pivot), pivot, atol=1e-12)
 
 
 def test_reference_errors_measure_a_wrong_estimate_up_to_the_square_symmetry():

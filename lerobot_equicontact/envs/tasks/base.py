@@ -124,6 +124,12 @@ class Task:
             return self.env.model.body("platform").id
         raise ValueError(f"object_body: task {self.name!r} has no object {obj!r}.")
 
+    def object_pose(self, obj: str) -> np.ndarray:
+        """The true world pose of ``obj`` (what its provider estimates; for the error log)."""
+        if obj == "platform":
+            return self.env.platform_pose
+        raise ValueError(f"object_pose: task {self.name!r} has no object {obj!r}.")
+
     def estimate_reference(self, estimate) -> np.ndarray:
         """The reference frame from point-cloud estimates: ``estimate(obj)`` is the world pose of
         ``obj`` (:meth:`EquiContactEnv.estimate_object`). Default: the platform's frame."""

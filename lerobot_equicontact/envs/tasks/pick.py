@@ -261,6 +261,9 @@ class PickTask(Task):
     def object_body(self, obj: str) -> int:
         return int(self.state.peg_body) if obj == "peg" else super().object_body(obj)
 
+    def object_pose(self, obj: str) -> np.ndarray:
+        return self.peg_pose() if obj == "peg" else super().object_pose(obj)
+
     def estimate_reference(self, estimate) -> np.ndarray:
         return estimate("peg")
 

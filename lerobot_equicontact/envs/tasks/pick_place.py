@@ -34,7 +34,8 @@ Failure reasons of a timed-out episode: ``pick_timeout`` / ``pick_peg_fallen`` (
 Reference frames from point clouds (``reference`` a point-cloud provider of the platform, and
 ``peg_reference`` a peg Diff-EDF, ``train-edf --object peg``): the pick frame is the peg's estimate
 at reset; the place frame is composed at the switch from the platform's estimate and a fresh
-estimate of the held peg (:meth:`PickPlaceTask.estimate_reference`).
+estimate of the held peg, what the parallel jaws fix taken from the gripper
+(:meth:`PickPlaceTask.estimate_reference`, :func:`parallel_grasp`).
 """
 
 from __future__ import annotations
@@ -71,6 +72,19 @@ def add_pick_place_parts(spec, scene) -> None:
     g = board.add_geom(spec.find_default("board"), name="pick_board", type=sc.geom_type("box"),
                        pos=[0, 0, BOARD_THICKNESS / 2], size=[BOARD_HALF, BOARD_HALF, BOARD_THICKNESS / 2])
     g.rgba = list(PICK_BOARD_RGBA)
+
+
+def parallel_grasp(grasp: np.ndarray) -> np.ndarray:
+    """The grasp ``T`` (the peg's grasp frame in the TCP frame) a parallel-jaw gripper allows, nearest
+    a measured one: the fingers close along the TCP's ``y`` (equal position targets, so the peg is
+    centred, ``t_y = 0``) and press two of the square peg's faces flat (no rotation about ``x`` or
+    ``z``); free are the position along the pads (``x``), along the peg (``z``) and the pivot about
+    the closing axis (``y``). Measured with the scripted pick (``perf/peg_edf_accuracy.py``'s
+    scenes): true grasps have ``|t_y| < 0.01 mm`` and rotations about ``x``/``z`` below 0.05 deg,
+    while the held peg's point-cloud estimate errs by up to 7 deg about its axis (a square peg
+    turned 5 deg no longer fits the hole's 1 mm clearance)."""
+    w = geo.so3_log(geo.project_to_rotation(grasp[:3, :3]))
+    return geo.make_pose(geo.so3_exp(np.array([0.0, w[1], 0.0])), np.array([grasp[0, 3], 0.0, grasp[2, 3]]))
 
 
 class PickPlaceTask(PickTask):
@@ -129,13 +143,15 @@ class PickPlaceTask(PickTask):
 
     def estimate_reference(self, estimate) -> np.ndarray:
         """Picking: the peg's estimated grasp frame. Placing: ``H_est @ T_est^-1`` with the platform's
-        estimate ``H_est`` and the grasp the robot believes it made, ``T_est = ee^-1 @ P_est`` from a
-        fresh estimate ``P_est`` of the held peg (the external cameras see it between the fingers)."""
+        estimate ``H_est`` and the grasp the robot believes it made: ``ee^-1 @ P_est`` from a fresh
+        estimate ``P_est`` of the held peg (the external cameras see it below the fingers), with
+        what the parallel jaws fix taken from the gripper instead (:func:`parallel_grasp`)."""
         if self.stage == "pick":
             return estimate("peg")
         H, P = estimate("platform"), estimate("peg")
         with geo.checks_disabled():
-            return H @ geo.se3_inverse(P) @ self.env.ee_pose()
+            grasp = parallel_grasp(geo.se3_inverse(self.env.ee_pose()) @ P)
+            return H @ geo.se3_inverse(grasp)
 
     def reference_changed(self) -> bool:
         changed, self._changed = self._changed, False
