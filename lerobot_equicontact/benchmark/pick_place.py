@@ -275,7 +275,7 @@ def run_pick_place(pick_policy: str | Path, place_policy: str | Path, output_dir
     summary = summarize(rows)
     summary.update({"preset": preset, "reference": reference, "peg_reference": peg_reference, "embodiment": embodiment, "first_seed": first_seed,
                     "pick_policy": str(pick_policy), "place_policy": str(place_policy), "episode_length": steps})
-    label = label or f"{embodiment}, {preset}, reference {reference}"
+    label = label or f"{embodiment}, {preset}, reference {reference}" + (f", peg {peg_reference}" if peg_reference else "")
     (out / "results.md").write_text(report_markdown(summary, label))
     (out / "eval_info.json").write_text(json.dumps({"aggregated": {"pc_success": 100.0 * summary["successes"] / max(1, len(rows)),
                                                                    "n_episodes": len(rows)}, "summary": summary,

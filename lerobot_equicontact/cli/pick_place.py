@@ -75,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
                            image_size=args.image_size, reference=args.reference, peg_reference=args.peg_reference,
                            reference_noise=(args.reference_position_noise, args.reference_rotation_noise_deg),
                            episode_length=args.episode_length, videos=args.videos, device=args.device)
-        table.append(report_markdown(s, f"{args.embodiment}, {preset}, reference {args.reference}"))
+        peg = f", peg {args.peg_reference}" if args.peg_reference else ""
+        table.append(report_markdown(s, f"{args.embodiment}, {preset}, reference {args.reference}{peg}"))
     print(table[0] + "".join(t.split("\n", 2)[2] for t in table[1:]), end="")
     return 0
