@@ -27,8 +27,15 @@ def main() -> None:
     ap.add_argument("--embodiment", default="floating", choices=["floating", "arm"])
     ap.add_argument("--image-size", type=int, default=64)
     ap.add_argument("--seeds", type=int, nargs="+", default=[1000, 1003, 1010])
+    ap.add_argument("--tool-light", action="store_true",
+                    help="probe: switch the world-fixed light off and let MuJoCo's headlight (which sits at each "
+                         "rendering camera, i.e. moves with the wrist cameras) carry the light: ambient 0.45, diffuse 0.55")
     args = ap.parse_args()
     env = EquiContactEnv(embodiment=args.embodiment, task=args.task, image_size=args.image_size)
+    if args.tool_light:
+        env.model.light_active[:] = 0
+        env.model.vis.headlight.ambient[:] = 0.45
+        env.model.vis.headlight.diffuse[:] = 0.55
     diff = {p: [] for p in PRESETS}
     mean = {p: [] for p in PRESETS}
     for seed in args.seeds:
@@ -40,7 +47,8 @@ def main() -> None:
             diff[p].append(np.abs(imgs[p] - imgs["flat_ood"]).mean())
             mean[p].append(imgs[p].mean())
     env.close()
-    print(f"task={args.task} embodiment={args.embodiment} {args.image_size}x{args.image_size} seeds {args.seeds}")
+    print(f"task={args.task} embodiment={args.embodiment} {args.image_size}x{args.image_size} seeds {args.seeds}"
+          + (" tool light" if args.tool_light else ""))
     print("| preset | mean abs pixel difference to flat_ood (0-255) | mean intensity |\n|---|---:|---:|")
     for p in PRESETS:
         print(f"| {p} | {np.mean(diff[p]):.1f} | {np.mean(mean[p]):.1f} |")
