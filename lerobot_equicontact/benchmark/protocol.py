@@ -32,6 +32,7 @@ class Budget:
     embodiment: str
     model: dict
     episode_length: int | None = None  # None: the env's default (300 steps = 10 s)
+    lighting: str = "world"  # the env's lighting for demonstrations and evaluations (envs.scene.LIGHTINGS)
     force_episodes: int = 3
     eval_batch_size: int = 2
     #: G-CompACT's training-time reference-noise augmentation (the paper's +-20 mm, +-8 deg). Off in

@@ -158,7 +158,9 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_link: str |
             lines.append(f"| {prof['name']} | {s['successes']} / {s['episodes']} | {s['in_contact']} | " + " | ".join(cells) + " |")
     lines += ["", "## Protocol and budget", "",
               f"* Demonstrations: {plan.episodes} scripted-expert episodes on `flat_in_dist` (start poses randomized), "
-              f"{b.embodiment} embodiment, two {b.image_size}x{b.image_size} wrist cameras, seed {plan.seed}, DART execution "
+              f"{b.embodiment} embodiment, two {b.image_size}x{b.image_size} wrist cameras"
+              + (" (lighting: wrist, the light moves with the wrist cameras)" if b.lighting != "world" else "")
+              + f", seed {plan.seed}, DART execution "
               "noise (the env executes the expert's command perturbed, std 0.8 mm / 1.5 deg per axis, the dataset "
               "stores the clean command); the same world "
               "dataset feeds every method through its view (`convert --target ee|world_pose|world_pose_wrench`).",

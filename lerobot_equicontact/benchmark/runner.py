@@ -67,7 +67,8 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
                   eval_episodes: int | None = None, force_episodes: int | None = None,
                   rows: list[str] | None = None, tables: list[str] | None = None, results_dir: Path | None = None, report: Path | None = None,
                   device: str = "cpu", seed: int = 0, eval_seed: int = 1000, jobs: int = 2,
-                  force_profile: bool = True, force: bool = False, embodiment: str | None = None) -> Path:
+                  force_profile: bool = True, force: bool = False, embodiment: str | None = None,
+                  lighting: str | None = None) -> Path:
     """Run every stage of the benchmark (resuming from the outputs that exist) and write the report.
 
     ``None`` overrides take the budget's value; ``rows`` are ``key:scenario`` ids (when None: the rows
@@ -78,6 +79,8 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
     b = BUDGETS[budget]
     if embodiment is not None and embodiment != b.embodiment:  # e.g. the small recipe's rows on the arm
         b = replace(b, embodiment=embodiment)
+    if lighting is not None and lighting != b.lighting:  # e.g. a light that moves with the wrist cameras
+        b = replace(b, lighting=lighting)
     out = Path(output_dir).resolve()
     results_dir = Path(DEFAULT_RESULTS_DIR if results_dir is None else results_dir).resolve()
     report = Path(results_dir / REPORT_NAME if report is None else report).resolve()
@@ -209,7 +212,8 @@ def collect(plan: Plan, task: str = "insert") -> Path:
     cmd = [bin_path("lerobot-equicontact"), "collect", *([] if task == "insert" else ["--task", task]),
            "--output-repo-id", f"local/{prefix}_world", "--root", str(world),
            "--episodes", str(plan.episodes), "--preset", "flat_in_dist", "--embodiment", plan.budget.embodiment,
-           "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed)]
+           "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed),
+           *(["--lighting", plan.budget.lighting] if plan.budget.lighting != "world" else [])]
     plan.commands.append(cmd)
     if not has_episodes(world, plan.episodes):  # absent, or kept short by a stopped collect
         shutil.rmtree(world, ignore_errors=True)
@@ -347,6 +351,8 @@ def env_kwargs(plan: Plan) -> dict:
     kw = {"embodiment": plan.budget.embodiment, "image_size": plan.budget.image_size, "clip_actions": True}
     if plan.budget.episode_length:
         kw["episode_length"] = plan.budget.episode_length
+    if plan.budget.lighting != "world":
+        kw["lighting"] = plan.budget.lighting
     return kw
 
 

@@ -42,6 +42,7 @@ from ..benchmark.runner import (  # noqa: F401  (the runner's stages under this 
     train_edf_cmd as _train_edf_cmd,
     view as _view,
 )
+from ..envs.scene import LIGHTINGS
 from ._args import positive_int
 
 
@@ -64,6 +65,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--embodiment", choices=("floating", "arm"), default=None,
                    help="override: the embodiment of the demonstrations and evaluations (the CPU budgets': floating; "
                         "'arm': the 7-DoF Panda, about 2x slower to simulate)")
+    p.add_argument("--lighting", choices=LIGHTINGS, default=None,
+                   help="override: the scene's lighting for demonstrations and evaluations (world: a world-fixed light, "
+                        "the budgets'; wrist: the light moves with the wrist cameras)")
     p.add_argument("--rows", nargs="+", default=None, metavar="ROW:SCENARIO",
                    help="evaluate only these rows (e.g. compact:flat_ood); default: the rows of the budget's tables ("
                         + ", ".join(f"{n}: {'+'.join(b.tables)}" for n, b in BUDGETS.items()) + "); ids: "
@@ -91,6 +95,6 @@ def run(args: argparse.Namespace) -> int:
         batch_size=args.batch_size, eval_episodes=args.eval_episodes, force_episodes=args.force_episodes,
         rows=args.rows, tables=args.tables, results_dir=args.results_dir, report=args.report, device=args.device, seed=args.seed,
         eval_seed=args.eval_seed, jobs=args.jobs, force_profile=not args.no_force_profile, force=args.force,
-        embodiment=args.embodiment,
+        embodiment=args.embodiment, lighting=args.lighting,
     )
     return 0

@@ -10,6 +10,7 @@ import sys
 
 def register(sub: argparse._SubParsersAction) -> None:
     from ..envs.tasks import task_names
+    from ..envs.scene import LIGHTINGS
     from ..envs.validation import EMBODIMENTS
 
     p = sub.add_parser(
@@ -41,6 +42,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--execution-noise", type=float, nargs=2, metavar=("POS_MM", "ROT_DEG"), default=None,
                    help="DART noise on the executed command (std per axis, mm and deg; the label stays the "
                         "expert's clean command); default 0.8 1.5, '0 0' to execute the expert exactly")
+    p.add_argument("--lighting", default="world", choices=LIGHTINGS,
+                   help="world: a world-fixed light (default); wrist: the light moves with the wrist cameras "
+                        "(evaluate with the same --env.lighting)")
     p.add_argument("--max-episode-steps", type=int, default=300)
     p.add_argument("--max-attempts", type=int, default=None, help="give up after this many attempts (default 2N+5)")
     p.add_argument("--push-to-hub", action="store_true")
@@ -85,6 +89,7 @@ def _collect(args: argparse.Namespace, collect_demonstrations):
         reference=args.reference,
         max_episode_steps=args.max_episode_steps,
         max_attempts=args.max_attempts,
+        lighting=args.lighting,
         **({} if args.execution_noise is None else
            {"execution_noise": (args.execution_noise[0] / 1000.0, args.execution_noise[1])}),
         push_to_hub=args.push_to_hub,

@@ -255,6 +255,7 @@ def collect_demonstrations(
     task: str = "insert",
     execution_noise: tuple[float, float] = DEFAULT_EXECUTION_NOISE,
     variant: str | None = None,
+    lighting: str = "world",
 ) -> CollectionResult:
     """Record ``episodes`` successful expert demonstrations into the new dataset ``root``.
 
@@ -265,7 +266,8 @@ def collect_demonstrations(
     are none), and nothing is pushed. ``root`` must not exist yet, and no other collection may be
     writing it. ``task="pick"``: the pick task with :class:`~lerobot_equicontact.envs.ScriptedPickExpert`;
     the action gets the gripper command as a 16th column named ``gripper.cmd`` and the episodes' task
-    strings come from the paper's picking prompts. ``variant`` is the deprecated name of ``embodiment``.
+    strings come from the paper's picking prompts. ``lighting``: the env's (``envs.scene.LIGHTINGS``; evaluate
+    with the same ``--env.lighting``). ``variant`` is the deprecated name of ``embodiment``.
     """
     if variant is not None:
         import warnings
@@ -273,6 +275,10 @@ def collect_demonstrations(
         warnings.warn("collect_demonstrations(variant=...) is deprecated; use embodiment=...", DeprecationWarning, stacklevel=2)
         embodiment = variant
     _check_arguments(episodes, image_size, max_attempts, max_episode_steps, execution_noise, preset, embodiment, task)
+    from ..envs.scene import LIGHTINGS
+    from ..envs.validation import check_choice
+
+    check_choice(lighting, "lighting (--lighting)", LIGHTINGS)
     root = Path(root)
     _refuse_existing(root)
     made = [p for p in (root.parent, *root.parent.parents) if not p.exists()]
@@ -289,7 +295,7 @@ def collect_demonstrations(
                     logger.warning("collect: removing %s, left by an earlier collection that was killed", stale)
                     shutil.rmtree(stale, ignore_errors=True)
             result = _collect(repo_id, root, episodes, preset, embodiment, image_size, seed, cameras, reference,
-                              max_episode_steps, max_attempts, progress, task, execution_noise, stop)
+                              max_episode_steps, max_attempts, progress, task, execution_noise, stop, lighting)
     except BaseException:
         if not root.exists():
             for p in made:  # parent folders this call created, now empty
@@ -315,7 +321,7 @@ def collect_demonstrations(
 
 
 def _collect(repo_id, root, episodes, preset, embodiment, image_size, seed, cameras, reference, max_episode_steps,
-             max_attempts, progress, task, execution_noise, stop: _StopRequests) -> CollectionResult:
+             max_attempts, progress, task, execution_noise, stop: _StopRequests, lighting: str = "world") -> CollectionResult:
     from tqdm import tqdm
 
     from ..envs import EquiContactEnv
@@ -333,6 +339,7 @@ def _collect(repo_id, root, episodes, preset, embodiment, image_size, seed, came
         max_episode_steps=max_episode_steps,
         render_mode=None,
         task=task,
+        lighting=lighting,
     )
     expert = env.task_impl.make_expert(env, seed=seed)
     columns = tuple(name for name, *_ in env.task_impl.action_columns)

@@ -67,6 +67,8 @@ class EquiContactEnvConfig(EnvConfig):
     reference_position_noise: float = 0.02
     reference_rotation_noise_deg: float = 8.0
     peg_shape: str = "square"
+    #: "world" (a world-fixed light) or "wrist" (the light moves with the wrist cameras; envs.scene.LIGHTINGS)
+    lighting: str = "world"
     clearance: float = 0.001
     distractors: bool = False
     render_mode: str = "rgb_array"
@@ -147,6 +149,9 @@ class EquiContactEnvConfig(EnvConfig):
         v.check_number(self.reference_position_noise, "--env.reference_position_noise", unit="m")
         v.check_number(self.reference_rotation_noise_deg, "--env.reference_rotation_noise_deg", high=180.0, unit="deg")
         v.check_choice(self.peg_shape, "--env.peg_shape", v.PEG_SHAPES)
+        from .scene import LIGHTINGS
+
+        v.check_choice(self.lighting, "--env.lighting", LIGHTINGS)
         v.check_number(self.clearance, "--env.clearance", low=0.0, low_inclusive=False, high=v.MAX_CLEARANCE,
                        unit="m (total: hole width - peg width)")
         v.check_choice(self.render_mode, "--env.render_mode", v.RENDER_MODES)

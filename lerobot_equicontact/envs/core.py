@@ -109,6 +109,7 @@ class EquiContactEnv(gym.Env):
         peg_shape: str = "square",
         clearance: float = 0.001,
         distractors: bool = False,
+        lighting: str = "world",
         max_episode_steps: int = 300,
         render_mode: str | None = "rgb_array",
         render_size: int = 256,
@@ -130,6 +131,7 @@ class EquiContactEnv(gym.Env):
         check_task_name(task, "task")
         v.check_choice(preset, "preset", PRESETS)
         v.check_choice(peg_shape, "peg_shape", v.PEG_SHAPES)
+        v.check_choice(lighting, "lighting", sc.LIGHTINGS)
         cameras = v.check_cameras(cameras, "cameras")
         image_size = v.check_int(image_size, "image_size", *v.IMAGE_SIZE_RANGE, unit="pixels")
         render_size = v.check_int(render_size, "render_size", *v.RENDER_SIZE_RANGE, unit="pixels")
@@ -169,7 +171,8 @@ class EquiContactEnv(gym.Env):
         self.task = task  # the task's name; LeRobot reads the prompt from ``task_description``
         self.task_description = task_cls.prompts()[0]
         self.scene = sc.SceneSpec(embodiment=embodiment, peg_shape=peg_shape, clearance=self.clearance,
-                                  distractors=bool(distractors), offscreen_size=max(640, self.render_size, self.image_size))
+                                  distractors=bool(distractors), offscreen_size=max(640, self.render_size, self.image_size),
+                                  lighting=lighting)
         self.model = sc.build_model(self.scene, parts=task_cls.add_to_scene)
         self.data = mujoco.MjData(self.model)
         self._scratch = mujoco.MjData(self.model)

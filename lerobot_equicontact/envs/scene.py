@@ -90,7 +90,17 @@ class SceneSpec:
     distractors: bool = False
     n_distractors: int = 6
     offscreen_size: int = 640
+    lighting: str = "world"  # "world" | "wrist" (LIGHTINGS)
 
+
+#: ``SceneSpec.lighting``: ``"world"``, a world-fixed light above the table plus MuJoCo's headlight
+#: (which sits at whichever camera renders); ``"wrist"``, the world light off and the headlight
+#: carrying all of it, i.e. for the wrist cameras a light that moves with them (a ring light), so the
+#: shading they see no longer depends on how the task is posed in the world (the background past the
+#: board still does). Same total light on a surface facing the camera.
+LIGHTINGS = ("world", "wrist")
+WRIST_HEADLIGHT_AMBIENT = 0.45
+WRIST_HEADLIGHT_DIFFUSE = 0.55
 
 #: a task's scene additions: called by :func:`build_spec` with the spec and the SceneSpec
 ScenePart = Callable[["mujoco.MjSpec", SceneSpec], None]
@@ -376,6 +386,8 @@ def distractor_bodies(spec: mujoco.MjSpec, n: int, seed: int = 7) -> list[mujoco
 def _check(scene: SceneSpec, parts: ScenePart | None) -> None:
     if scene.embodiment not in ("arm", "floating"):
         raise ValueError(f"embodiment: expected 'arm' or 'floating', got {scene.embodiment!r}.")
+    if scene.lighting not in LIGHTINGS:
+        raise ValueError(f"lighting: expected one of {LIGHTINGS}, got {scene.lighting!r}.")
     if not (0.0 < scene.clearance <= 0.01):
         raise ValueError(f"clearance: expected a total clearance in (0, 0.01] m, got {scene.clearance!r}.")
     if scene.peg_shape not in ("square", "round"):
@@ -404,6 +416,10 @@ def _base_spec(scene: SceneSpec) -> mujoco.MjSpec:
     spec.option.timestep = float(format(PHYSICS_DT, ".10g"))  # as the string builder wrote it
     spec.visual.global_.offwidth = spec.visual.global_.offheight = int(scene.offscreen_size)
     _contact_classes(spec)
+    if scene.lighting == "wrist":
+        spec.light("top").active = False
+        spec.visual.headlight.ambient = [WRIST_HEADLIGHT_AMBIENT] * 3
+        spec.visual.headlight.diffuse = [WRIST_HEADLIGHT_DIFFUSE] * 3
     target = mujoco.mjtCamLight.mjCAMLIGHT_TARGETBODY
     for name, pos in zip((RENDER_CAMERA, *EXTERNAL_CAMERAS), ([1.25, -0.55, 0.75], [0.75, 0.45, 0.55], [0.75, -0.45, 0.55])):
         spec.worldbody.add_camera(name=name, pos=pos, mode=target, targetbody="platform", fovy=45)

@@ -227,17 +227,19 @@ def test_benchmark_task_rows_collect_train_and_evaluate_each_task(tmp_path):
 
 @pytest.mark.slow
 def test_benchmark_embodiment_override_runs_the_recipe_on_the_arm(tmp_path):
-    """``--embodiment arm``: demonstrations collected on the arm and every row evaluated on it."""
+    """``--embodiment arm``: demonstrations collected on the arm and every row evaluated on it; with
+    ``--lighting wrist`` in the same run, collected and evaluated under the wrist-moving light."""
     from lerobot_equicontact.cli.main import main
 
     out, results = tmp_path / "bench", tmp_path / "results"
-    assert main(["benchmark", "--budget", "tiny", "--embodiment", "arm", "--output-dir", str(out), "--results-dir",
-                 str(results), "--rows", "equicontact_gt:flat_ood", "--eval-episodes", "1", "--no-force-profile",
-                 "--jobs", "1"]) == 0
+    assert main(["benchmark", "--budget", "tiny", "--embodiment", "arm", "--lighting", "wrist", "--output-dir", str(out),
+                 "--results-dir", str(results), "--rows", "equicontact_gt:flat_ood", "--eval-episodes", "1",
+                 "--no-force-profile", "--jobs", "1"]) == 0
     report = (results / "results.md").read_text()
     collect = next(line for line in report.splitlines() if line.startswith("lerobot-equicontact collect"))
     evals = [line for line in report.splitlines() if line.startswith("lerobot-eval")]
     assert "--embodiment arm" in collect and evals and all("--env.embodiment=arm" in e for e in evals)
-    assert "arm embodiment" in report
+    assert "--lighting wrist" in collect and all("--env.lighting=wrist" in e for e in evals)
+    assert "arm embodiment" in report and "lighting: wrist" in report
     info = json.loads((out / "data" / "pih_world" / "meta" / "info.json").read_text())
     assert info["robot_type"] == "equicontact_pih_arm"  # the demonstrations were recorded on the arm
