@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from lerobot_equicontact import geometry as geo
-from lerobot_equicontact.envs.core import reference_error
+from lerobot_equicontact.reference.evaluation import reference_error
 from lerobot_equicontact.reference.base import SceneObservation
 from lerobot_equicontact.reference.diffedf import DiffEDFReference
 from lerobot_equicontact.reference.evaluation import COLUMNS, format_rmse_row, pose_errors

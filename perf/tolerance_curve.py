@@ -58,12 +58,10 @@ def grid_points(positions_mm: list[float], rotations_deg: list[float], grid: str
 
 
 def reference_error(env) -> tuple[float, float]:
-    """``(mm, deg)`` of ``g_true^-1 g_ref`` right after reset (the offset in the reference axes)."""
-    from lerobot_equicontact import geometry as geo
+    """``(mm, deg)`` of the env's reference frame against the true one right after reset."""
+    from lerobot_equicontact.reference.evaluation import reference_error as frame_error
 
-    d = geo.se3_inverse(env.platform_pose) @ env.reference_pose
-    angle = float(np.linalg.norm(geo.matrix_to_rotvec(d[:3, :3])))
-    return float(np.linalg.norm(d[:3, 3]) * 1000.0), float(np.degrees(angle))
+    return frame_error(env.reference_pose, env.platform_pose)
 
 
 def evaluate(name: str, ckpt: Path, points: list[tuple], episodes: int, first_seed: int, env_kwargs: dict,

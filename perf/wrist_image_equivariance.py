@@ -28,14 +28,11 @@ def main() -> None:
     ap.add_argument("--image-size", type=int, default=64)
     ap.add_argument("--seeds", type=int, nargs="+", default=[1000, 1003, 1010])
     ap.add_argument("--tool-light", action="store_true",
-                    help="probe: switch the world-fixed light off and let MuJoCo's headlight (which sits at each "
-                         "rendering camera, i.e. moves with the wrist cameras) carry the light: ambient 0.45, diffuse 0.55")
+                    help="the env's lighting='wrist' (docs/env.md 'Lighting'): the world-fixed light off, the light "
+                         "at each rendering camera, i.e. moving with the wrist cameras")
     args = ap.parse_args()
-    env = EquiContactEnv(embodiment=args.embodiment, task=args.task, image_size=args.image_size)
-    if args.tool_light:
-        env.model.light_active[:] = 0
-        env.model.vis.headlight.ambient[:] = 0.45
-        env.model.vis.headlight.diffuse[:] = 0.55
+    env = EquiContactEnv(embodiment=args.embodiment, task=args.task, image_size=args.image_size,
+                         lighting="wrist" if args.tool_light else "world")
     diff = {p: [] for p in PRESETS}
     mean = {p: [] for p in PRESETS}
     for seed in args.seeds:

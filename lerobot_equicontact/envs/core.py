@@ -30,6 +30,7 @@ from .. import geometry as geo
 from ..control import GACParams, GainMode, GeometricAdmittanceController, gains_for
 from ..errors import UserError
 from ..reference.base import ReferenceProvider, SceneObservation
+from ..reference.evaluation import reference_error
 from . import scene as sc
 from . import validation as v
 from .actions import WORKSPACE_HIGH, WORKSPACE_LOW, ActionLayout, check_gains
@@ -70,18 +71,6 @@ def max_stable_gain(mass: float, damping_factor: float, dt: float, margin: float
         else:
             hi = K
     return lo
-
-
-def reference_error(estimate: np.ndarray, true: np.ndarray) -> tuple[float, float]:
-    """``(mm, deg)``: translation and geodesic rotation error of an estimated reference frame, against
-    the copy of the true frame (turned by a multiple of 90 deg about its z, the square hole's and
-    peg's symmetry) nearest the estimate."""
-    from ..reference.postprocess import resolve_yaw_symmetry
-
-    with geo.checks_disabled():
-        copy = resolve_yaw_symmetry(geo.make_pose(geo.project_to_rotation(true[:3, :3]), true[:3, 3]), estimate)
-    c = (np.trace(copy[:3, :3].T @ estimate[:3, :3]) - 1.0) / 2.0
-    return (float(np.linalg.norm(estimate[:3, 3] - true[:3, 3]) * 1000.0), float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))))
 
 
 class EquiContactEnv(gym.Env):

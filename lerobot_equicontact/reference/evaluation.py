@@ -29,6 +29,20 @@ def pose_errors(est: np.ndarray, true: np.ndarray) -> np.ndarray:
     return np.r_[e_t, e_r]
 
 
+def reference_error(estimate: np.ndarray, true: np.ndarray, symmetry_order: int = 4) -> tuple[float, float]:
+    """``(mm, deg)``: translation distance and geodesic rotation angle of an estimated frame from the
+    copy of the true frame (turned by a multiple of ``360 / symmetry_order`` deg about its z: the
+    square hole's and peg's symmetry) nearest the estimate."""
+    from .postprocess import resolve_yaw_symmetry
+
+    estimate, true = np.asarray(estimate, float), np.asarray(true, float)
+    with geo.checks_disabled():
+        copy = resolve_yaw_symmetry(geo.make_pose(geo.project_to_rotation(true[:3, :3]), true[:3, 3]), estimate,
+                                    symmetry_order)
+        angle = geo.rotation_angle(copy[:3, :3], estimate[:3, :3])
+    return float(np.linalg.norm(estimate[:3, 3] - true[:3, 3]) * 1000.0), float(np.degrees(angle))
+
+
 def evaluate_provider(provider: ReferenceProvider, scenes, nominal_yaw_deg: float = 20.0, seed: int = 0) -> dict:
     """Run ``provider`` on ``scenes`` (objects with ``points``, ``colors``, ``pose``).
 
@@ -43,8 +57,7 @@ def evaluate_provider(provider: ReferenceProvider, scenes, nominal_yaw_deg: floa
         est = provider.estimate(obs).pose
         secs.append(time.perf_counter() - t0)
         errs.append(pose_errors(est, np.asarray(s.pose)))
-        c = (np.trace(np.asarray(s.pose)[:3, :3].T @ est[:3, :3]) - 1) / 2
-        geod.append(np.rad2deg(np.arccos(np.clip(c, -1, 1))))
+        geod.append(np.rad2deg(geo.rotation_angle(np.asarray(s.pose)[:3, :3], est[:3, :3])))
     errs = np.array(errs)
     return {"errors": errs, "rmse": np.sqrt((errs**2).mean(0)), "geodesic_deg": np.array(geod), "seconds": np.array(secs)}
 

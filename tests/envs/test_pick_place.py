@@ -253,7 +253,7 @@ def test_parallel_grasp_keeps_only_what_the_jaws_leave_free():
 
 
 def test_reference_errors_measure_a_wrong_estimate_up_to_the_square_symmetry():
-    from lerobot_equicontact.envs.core import reference_error
+    from lerobot_equicontact.reference.evaluation import reference_error
 
     rng = np.random.default_rng(0)
     true = geo.se3_exp(rng.normal(size=6))

@@ -77,6 +77,13 @@ def test_train_edf_cli_trains_a_peg_model_from_pick_place_scenes(tmp_path, capsy
 
     from lerobot_equicontact.errors import USER_ERROR_EXIT
 
+    from lerobot_equicontact.cli.main import build_parser
+    from lerobot_equicontact.reference.diffedf.config import OBJECTS
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command" or getattr(a, "choices", None) and "train-edf" in a.choices)
+    edf = sub.choices["train-edf"]
+    assert tuple(next(a for a in edf._actions if a.dest == "object").choices) == OBJECTS  # the CLI's list is the config's
+
     assert main(["train-edf", "--object", "peg", "--source", "synthetic", "--output-dir", str(tmp_path / "x")]) == USER_ERROR_EXIT
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--object peg" in err[0] and "--source synthetic" in err[0]

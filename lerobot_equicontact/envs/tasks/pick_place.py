@@ -79,8 +79,8 @@ def parallel_grasp(grasp: np.ndarray) -> np.ndarray:
     a measured one: the fingers close along the TCP's ``y`` (equal position targets, so the peg is
     centred, ``t_y = 0``) and press two of the square peg's faces flat (no rotation about ``x`` or
     ``z``); free are the position along the pads (``x``), along the peg (``z``) and the pivot about
-    the closing axis (``y``). Measured with the scripted pick (``perf/peg_edf_accuracy.py``'s
-    scenes): true grasps have ``|t_y| < 0.01 mm`` and rotations about ``x``/``z`` below 0.05 deg,
+    the closing axis (``y``). Measured with the scripted pick (``perf/scripted_grasps.py``, 10
+    seeds): true grasps have ``|t_y| < 0.001 mm`` and rotations about ``x``/``z`` below 0.001 deg,
     while the held peg's point-cloud estimate errs by up to 7 deg about its axis (a square peg
     turned 5 deg no longer fits the hole's 1 mm clearance)."""
     w = geo.so3_log(geo.project_to_rotation(grasp[:3, :3]))

@@ -22,6 +22,10 @@ PEG_QUERY_POINTS: tuple[tuple[float, float, float], ...] = (
     (0.0125, 0.0, -0.015), (0.0, 0.0125, -0.015), (-0.0125, 0.0, -0.015), (0.0, -0.0125, -0.015),
     (0.0125, 0.0, -0.05), (0.0, 0.0125, -0.05), (-0.0125, 0.0, -0.05), (0.0, -0.0125, -0.05),
 )
+#: metres from the centroid of the peg's visible points to its tip face (measured in the pick_place
+#: scene, perf/scripted_grasps.py: 55 mm standing on the board, 36 mm held between the fingers; the sampler's 30 mm initial
+#: spread covers the difference)
+PEG_TIP_FROM_CENTROID = 0.045
 #: the objects a Diff-EDF model can be trained for (``train-edf --object``)
 OBJECTS = ("platform", "peg")
 
@@ -114,8 +118,3 @@ def object_config(obj: str, **overrides) -> DiffEDFConfig:
         return DiffEDFConfig(**{**kw, **overrides})
     raise ValueError(f"object: expected one of {', '.join(OBJECTS)}, got {obj!r}.")
 
-
-#: metres from the centroid of the peg's visible points to its tip face (measured in the pick_place
-#: scene: 54 mm standing on the board, 39 mm held between the fingers; the sampler's 30 mm initial
-#: spread covers the difference)
-PEG_TIP_FROM_CENTROID = 0.045
