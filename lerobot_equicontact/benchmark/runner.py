@@ -68,7 +68,7 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
                   rows: list[str] | None = None, tables: list[str] | None = None, results_dir: Path | None = None, report: Path | None = None,
                   device: str = "cpu", seed: int = 0, eval_seed: int = 1000, jobs: int = 2,
                   force_profile: bool = True, force: bool = False, embodiment: str | None = None,
-                  lighting: str | None = None) -> Path:
+                  lighting: str | None = None, image_size: int | None = None) -> Path:
     """Run every stage of the benchmark (resuming from the outputs that exist) and write the report.
 
     ``None`` overrides take the budget's value; ``rows`` are ``key:scenario`` ids (when None: the rows
@@ -81,6 +81,8 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
         b = replace(b, embodiment=embodiment)
     if lighting is not None and lighting != b.lighting:  # e.g. a light that moves with the wrist cameras
         b = replace(b, lighting=lighting)
+    if image_size is not None and image_size != b.image_size:  # e.g. the paper's 128x128 wrist images
+        b = replace(b, image_size=image_size)
     out = Path(output_dir).resolve()
     results_dir = Path(DEFAULT_RESULTS_DIR if results_dir is None else results_dir).resolve()
     report = Path(results_dir / REPORT_NAME if report is None else report).resolve()

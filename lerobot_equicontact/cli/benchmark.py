@@ -68,6 +68,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--lighting", choices=LIGHTINGS, default=None,
                    help="override: the scene's lighting for demonstrations and evaluations (world: a world-fixed light, "
                         "the budgets'; wrist: the light moves with the wrist cameras)")
+    p.add_argument("--image-size", type=positive_int, default=None,
+                   help="override: the wrist cameras' image side in pixels, for demonstrations and evaluations (the CPU "
+                        "budgets': 64; the paper's: 128)")
     p.add_argument("--rows", nargs="+", default=None, metavar="ROW:SCENARIO",
                    help="evaluate only these rows (e.g. compact:flat_ood); default: the rows of the budget's tables ("
                         + ", ".join(f"{n}: {'+'.join(b.tables)}" for n, b in BUDGETS.items()) + "); ids: "
@@ -95,6 +98,6 @@ def run(args: argparse.Namespace) -> int:
         batch_size=args.batch_size, eval_episodes=args.eval_episodes, force_episodes=args.force_episodes,
         rows=args.rows, tables=args.tables, results_dir=args.results_dir, report=args.report, device=args.device, seed=args.seed,
         eval_seed=args.eval_seed, jobs=args.jobs, force_profile=not args.no_force_profile, force=args.force,
-        embodiment=args.embodiment, lighting=args.lighting,
+        embodiment=args.embodiment, lighting=args.lighting, image_size=args.image_size,
     )
     return 0

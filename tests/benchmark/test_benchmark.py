@@ -228,11 +228,13 @@ def test_benchmark_task_rows_collect_train_and_evaluate_each_task(tmp_path):
 @pytest.mark.slow
 def test_benchmark_embodiment_override_runs_the_recipe_on_the_arm(tmp_path):
     """``--embodiment arm``: demonstrations collected on the arm and every row evaluated on it; with
-    ``--lighting wrist`` in the same run, collected and evaluated under the wrist-moving light."""
+    ``--lighting wrist`` and ``--image-size 40`` in the same run, collected and evaluated under the
+    wrist-moving light at that image size."""
     from lerobot_equicontact.cli.main import main
 
     out, results = tmp_path / "bench", tmp_path / "results"
-    assert main(["benchmark", "--budget", "tiny", "--embodiment", "arm", "--lighting", "wrist", "--output-dir", str(out),
+    assert main(["benchmark", "--budget", "tiny", "--embodiment", "arm", "--lighting", "wrist", "--image-size", "40",
+                 "--output-dir", str(out),
                  "--results-dir", str(results), "--rows", "equicontact_gt:flat_ood", "--eval-episodes", "1",
                  "--no-force-profile", "--jobs", "1"]) == 0
     report = (results / "results.md").read_text()
@@ -240,6 +242,7 @@ def test_benchmark_embodiment_override_runs_the_recipe_on_the_arm(tmp_path):
     evals = [line for line in report.splitlines() if line.startswith("lerobot-eval")]
     assert "--embodiment arm" in collect and evals and all("--env.embodiment=arm" in e for e in evals)
     assert "--lighting wrist" in collect and all("--env.lighting=wrist" in e for e in evals)
-    assert "arm embodiment" in report and "lighting: wrist" in report
+    assert "--image-size 40" in collect and all("--env.image_size=40" in e for e in evals)
+    assert "arm embodiment" in report and "lighting: wrist" in report and "two 40x40 wrist cameras" in report
     info = json.loads((out / "data" / "pih_world" / "meta" / "info.json").read_text())
     assert info["robot_type"] == "equicontact_pih_arm"  # the demonstrations were recorded on the arm
