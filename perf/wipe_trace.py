@@ -1,0 +1,128 @@
+"""Why a wiping episode stays short of 90 %: for each segment still inked at the end, was it never under
+the pad (the path missed it) or under the pad only while the normal force was outside the erase band
+(the press missed it)? Rolls out a trained wiping policy (or the scripted expert) on given seeds and
+prints, per episode, the outcome and each missed segment's stroke, position along the stroke and
+distance to the pad's path.
+
+    MUJOCO_GL=egl HF_HUB_OFFLINE=1 .venv/bin/python perf/wipe_trace.py CKPT --preset flat_ood \
+        --seeds 1001 1016 [--lighting world|wrist]
+    ... perf/wipe_trace.py expert --seeds 1001 1016        # the scripted expert (collect's DART noise)
+
+The policy runs as in the benchmark's rows (floating, 64x64, exact frames, ``clip_actions``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("checkpoint", help="a pretrained_model folder, or 'expert'")
+    ap.add_argument("--preset", default="flat_ood")
+    ap.add_argument("--seeds", type=int, nargs="+", required=True)
+    ap.add_argument("--lighting", default="world")
+    args = ap.parse_args()
+    os.environ.setdefault("TQDM_DISABLE", "1")
+    torch.set_num_threads(1)
+
+    from lerobot_equicontact import geometry as geo
+    from lerobot_equicontact.envs.tasks import wipe as W
+
+    traces: list[dict] = []
+    orig = W.WipeTask.update
+
+    def update(self):  # log the pad's pose, force and the segments geometrically under it, every env step
+        orig(self)
+        with geo.checks_disabled():
+            pad = self.env.ee_pose_in_platform()
+            board_in_pad = geo.se3_inverse(pad)
+        pts = np.c_[self.centres, np.zeros(len(self.centres))]
+        local = pts @ board_in_pad[:3, :3].T + board_in_pad[:3, 3]
+        under = (np.abs(local[:, 0]) <= W.PAD_HALF[0]) & (np.abs(local[:, 1]) <= W.PAD_HALF[1]) & (np.abs(local[:, 2]) <= W.PAD_REACH)
+        traces.append({"xy": pad[:2, 3].copy(), "z": float(pad[2, 3]), "f": self.normal_force, "under": under,
+                       "erased": self.erased.copy(), "vertices": self.vertices.copy(), "centres": self.centres.copy(),
+                       "peak": self.peak_force})
+
+    W.WipeTask.update = update
+
+    if args.checkpoint == "expert":
+        from lerobot_equicontact.datasets.collect import DEFAULT_EXECUTION_NOISE
+        from lerobot_equicontact.envs import EquiContactEnv
+        from lerobot_equicontact.envs.execution_noise import ExecutionNoise
+
+        env = EquiContactEnv(task="wipe", preset=args.preset, embodiment="floating", cameras=(), render_mode=None)
+        expert = env.task_impl.make_expert(env, seed=0)
+        dart = ExecutionNoise(position_std=DEFAULT_EXECUTION_NOISE[0], rotation_std_deg=DEFAULT_EXECUTION_NOISE[1])
+
+        def run(seed):  # the evaluation seed as the episode seed, with collect's DART noise
+            obs, info = env.reset(seed=seed)
+            expert.reset(seed=seed)
+            dart.reset(seed=seed)
+            while True:
+                obs, _, term, trunc, info = env.step(dart.perturb(expert.act(obs)))
+                if term or trunc:
+                    return bool(info["is_success"]), env.task_impl
+    else:
+        from lerobot.configs.policies import PreTrainedConfig
+        from lerobot.envs.configs import EnvConfig
+        from lerobot.envs.factory import make_env, make_env_pre_post_processors
+        from lerobot.policies.factory import make_policy, make_pre_post_processors
+        from lerobot.scripts.lerobot_eval import rollout
+
+        import lerobot_equicontact  # noqa: F401  (registers the env and policy types)
+
+        ckpt = Path(args.checkpoint)
+        env_cfg = EnvConfig.get_choice_class("equicontact_pih")(
+            task="wipe", preset=args.preset, policy_frame="ee", reference="ground_truth", embodiment="floating",
+            image_size=64, clip_actions=True, lighting=args.lighting)
+        pc = PreTrainedConfig.from_pretrained(ckpt)
+        pc.pretrained_path = ckpt
+        pc.device = "cpu"
+        policy = make_policy(pc, env_cfg=env_cfg).eval()
+        pre, post = make_pre_post_processors(policy_cfg=pc, pretrained_path=str(ckpt),
+                                             preprocessor_overrides={"device_processor": {"device": "cpu"}})
+        env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=pc)
+        vec = next(iter(next(iter(make_env(env_cfg, n_envs=1).values())).values()))
+        env = vec.envs[0].unwrapped
+
+        def run(seed):
+            ret = rollout(vec, policy, env_pre, env_post, pre, post, seeds=[seed])
+            return bool(ret["success"][0].any()), env.task_impl
+
+    for seed in args.seeds:
+        traces.clear()
+        ok, _ = run(seed)
+        # the vector env may reset after the last step: keep the episode's own steps (its first line)
+        traces[:] = [t for t in traces if np.array_equal(t["vertices"], traces[0]["vertices"])]
+        last = traces[-1]
+        erased, centres, vertices = last["erased"], last["centres"], last["vertices"]
+        xy = np.array([t["xy"] for t in traces])
+        f = np.array([t["f"] for t in traces])
+        under = np.array([t["under"] for t in traces])
+        in_band = (f >= W.ERASE_FORCE_MIN) & (f <= W.ERASE_FORCE_MAX)
+        contact = f > 0
+        print(f"seed {seed} {args.preset}: success {ok}, erased {erased.mean():.2f}, steps {len(traces)}, "
+              f"peak force {last["peak"]:.1f} N, in-band samples {in_band.mean():.2f}, "
+              f"contact samples {contact.mean():.2f}, median force in contact "
+              f"{np.median(f[contact]) if contact.any() else 0:.1f} N")
+        print(f"  line (board frame, mm): {np.round(vertices * 1000, 1).tolist()}")
+        first = np.argmax(contact) if contact.any() else None
+        if first is not None:
+            print(f"  first contact at step {first}, pad at {np.round(xy[first] * 1000, 1).tolist()} mm")
+        for k in np.flatnonzero(~erased):
+            stroke, pos = divmod(int(k), W.SEGMENTS_PER_STROKE)
+            ever = under[:, k].any()
+            why = "under the pad only out of the force band" if ever else "never under the pad"
+            d = np.linalg.norm(xy - centres[k], axis=1)
+            print(f"  missed segment {k:2d} (stroke {stroke}, {pos + 1}/{W.SEGMENTS_PER_STROKE}): {why}; "
+                  f"closest pad centre {d.min() * 1000:.1f} mm (force then {f[d.argmin()]:.1f} N)")
+
+
+if __name__ == "__main__":
+    main()
