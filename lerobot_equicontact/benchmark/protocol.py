@@ -65,9 +65,11 @@ BUDGETS: dict[str, Budget] = {
     "small": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
                     reference_noise=False, tables=("benchmark", "extreme"),
                     note="the default: the paper's two tables on a 2-core CPU (docs/results.md states its time)"),
+    # The second CPU budget of issue #13: the coarse-reference-frame table alone, on small's recipe (same
+    # demonstrations and EquiContact training: run both with one --output-dir and medium reuses small's stages).
     "medium": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
-                     reference_noise=False, tables=("benchmark", "extreme", "coarse"),
-                     note="small's recipe plus the coarse-reference-frame table (issue #13; docs/results.md states its time)"),
+                     reference_noise=False, tables=("coarse",),
+                     note="the coarse-reference-frame table (issue #13) on small's recipe; docs/results.md states its time"),
     "full": Budget(100, 30000, 16, 20, 128, "arm", PAPER_MODEL, force_episodes=5, eval_batch_size=10,
                    note="for a GPU machine (--device cuda): the 7-DoF arm, paper-size transformer"),
 }
@@ -174,7 +176,7 @@ ROWS: tuple[Row, ...] = (
           "20 / 20 (Diff-EDF)" if s == "flat_ood" else "19 / 20 (Diff-EDF)" if s == "tilted_30" else "-")
       for s in ("flat_ood", "tilted_30", "y45", "x90", "x135")),
     *(Row("equicontact_wrist_gt", "EquiContact + wrist localizer (exact ground truth)", "equicontact_wrist", _EQ_OBS,
-          _EQ_ACT, s, _GT, "coarse", "-") for s in ("flat_ood", "tilted_30")),
+          _EQ_ACT, s, _GT, "coarse", "-") for s in ("flat_ood", "tilted_30", "y45", "x90", "x135")),
     *(Row("equicontact_wrist_registration", "EquiContact + wrist localizer (point-cloud registration, full pipeline)",
           "equicontact_wrist", _EQ_OBS, _EQ_ACT, s, _REGISTRATION, "coarse", "-") for s in ("flat_ood", "tilted_30")),
     *(Row("equicontact_wrist_diffedf", "EquiContact + wrist localizer (Diff-EDF, full pipeline)", "equicontact_wrist",

@@ -55,7 +55,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--output-dir", type=Path, default=DEFAULT_OUTPUT_DIR, help="data, checkpoints, eval outputs")
     p.add_argument("--budget", choices=sorted(BUDGETS), default=DEFAULT_BUDGET,
-                   help="small (default: the paper's two tables on a 2-core CPU), medium (small + the coarse-frame "
+                   help="small (default: the paper's two tables on a 2-core CPU), medium (the coarse-reference-frame "
                         "table), full (GPU machine), tiny (smoke test); docs/benchmarks.md")
     p.add_argument("--episodes", type=positive_int, default=None, help="override: expert demonstrations")
     p.add_argument("--train-steps", type=positive_int, default=None, help="override: optimisation steps (every method)")

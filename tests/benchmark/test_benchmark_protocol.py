@@ -58,13 +58,16 @@ def test_select_rows_keeps_the_order_asked_and_refuses_unknown_ids():
 def test_without_rows_a_budget_runs_the_rows_of_its_tables():
     from lerobot_equicontact.errors import UserError
 
-    """The default ``small`` runs the paper's two tables; ``medium`` adds issue #13's coarse-frame
-    table (the wrist-localizer rows and their ablation); explicit ``--rows`` ignore the budget."""
+    """The default ``small`` runs the paper's two tables; ``medium`` issue #13's coarse-frame table
+    (the wrist-localizer rows on every pose and their ablation); explicit ``--rows`` ignore the budget."""
     small = protocol.select_rows(None, BUDGETS["small"])
     medium = protocol.select_rows(None, BUDGETS["medium"])
     assert {r.table for r in small} == {"benchmark", "extreme"}
-    assert {r.table for r in medium} == {"benchmark", "extreme", "coarse"}
-    assert small == [r for r in medium if r.table != "coarse"]
+    assert {r.table for r in medium} == {"coarse"} and not set(small) & set(medium)
+    poses = {"flat_ood", "tilted_30", "y45", "x90", "x135"}
+    for key in ("equicontact_wrist_paper_noise", "equicontact_wrist_gt"):  # the localizer on every unseen pose
+        assert {r.scenario for r in medium if r.key == key} == poses
+    assert any(not METHODS[r.method].localizer_of for r in medium)  # the ablation: the same policy without it
     assert not any(METHODS[r.method].localizer_of for r in small)  # small trains no localizer
     assert protocol.select_rows(["equicontact_wrist_gt:flat_ood"], BUDGETS["small"])[0].table == "coarse"
     for b in BUDGETS.values():
