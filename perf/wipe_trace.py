@@ -5,10 +5,11 @@ prints, per episode, the outcome and each missed segment's stroke, position alon
 distance to the pad's path.
 
     MUJOCO_GL=egl HF_HUB_OFFLINE=1 .venv/bin/python perf/wipe_trace.py CKPT --preset flat_ood \
-        --seeds 1001 1016 [--lighting world|wrist]
+        --seeds 1001 1016 [--lighting world|wrist] [--image-size 64]
     ... perf/wipe_trace.py expert --seeds 1001 1016        # the scripted expert (collect's DART noise)
 
-The policy runs as in the benchmark's rows (floating, 64x64, exact frames, ``clip_actions``).
+The policy runs as in the benchmark's rows (floating, exact frames, ``clip_actions``; PyTorch, not the
+rows' ONNX Runtime backend, so a borderline episode can end the other way).
 """
 
 from __future__ import annotations
@@ -27,6 +28,10 @@ def main() -> None:
     ap.add_argument("--preset", default="flat_ood")
     ap.add_argument("--seeds", type=int, nargs="+", required=True)
     ap.add_argument("--lighting", default="world")
+    ap.add_argument("--image-size", type=int, default=64, help="the policy's wrist-image side")
+    ap.add_argument("--start-over-line", action="store_true",
+                    help="probe: shift each episode's random start pose (board frame) by the expert's contact point, "
+                         "as if a planner had placed the tool over the line's start")
     args = ap.parse_args()
     os.environ.setdefault("TQDM_DISABLE", "1")
     torch.set_num_threads(1)
@@ -50,6 +55,19 @@ def main() -> None:
                        "peak": self.peak_force})
 
     W.WipeTask.update = update
+
+    if args.start_over_line:
+        from lerobot_equicontact.envs.core import EquiContactEnv as _Core
+        from lerobot_equicontact.envs.wipe_expert import wipe_path as _path
+
+        place = _Core._place
+
+        def shifted_place(self, platform, start):  # the line is sampled before the tool is placed
+            start = start.copy()
+            start[:2, 3] += _path(self.task_impl.vertices)[0]
+            return place(self, platform, start)
+
+        _Core._place = shifted_place
 
     if args.checkpoint == "expert":
         from lerobot_equicontact.datasets.collect import DEFAULT_EXECUTION_NOISE
@@ -80,7 +98,7 @@ def main() -> None:
         ckpt = Path(args.checkpoint)
         env_cfg = EnvConfig.get_choice_class("equicontact_pih")(
             task="wipe", preset=args.preset, policy_frame="ee", reference="ground_truth", embodiment="floating",
-            image_size=64, clip_actions=True, lighting=args.lighting)
+            image_size=args.image_size, clip_actions=True, lighting=args.lighting)
         pc = PreTrainedConfig.from_pretrained(ckpt)
         pc.pretrained_path = ckpt
         pc.device = "cpu"
@@ -95,6 +113,9 @@ def main() -> None:
             ret = rollout(vec, policy, env_pre, env_post, pre, post, seeds=[seed])
             return bool(ret["success"][0].any()), env.task_impl
 
+    from lerobot_equicontact.envs.wipe_expert import wipe_path
+
+    summary = []
     for seed in args.seeds:
         traces.clear()
         ok, _ = run(seed)
@@ -114,7 +135,11 @@ def main() -> None:
         print(f"  line (board frame, mm): {np.round(vertices * 1000, 1).tolist()}")
         first = np.argmax(contact) if contact.any() else None
         if first is not None:
-            print(f"  first contact at step {first}, pad at {np.round(xy[first] * 1000, 1).tolist()} mm")
+            start = wipe_path(vertices)[0]  # where the expert's pad meets the board
+            d_start, d_centre = np.linalg.norm(xy[first] - start), np.linalg.norm(xy[first])
+            summary.append((ok, d_start, d_centre, np.linalg.norm(start)))
+            print(f"  first contact at step {first}, pad at {np.round(xy[first] * 1000, 1).tolist()} mm: "
+                  f"{d_start * 1000:.1f} mm from the expert's contact point, {d_centre * 1000:.1f} mm from the board centre")
         for k in np.flatnonzero(~erased):
             stroke, pos = divmod(int(k), W.SEGMENTS_PER_STROKE)
             ever = under[:, k].any()
@@ -122,6 +147,17 @@ def main() -> None:
             d = np.linalg.norm(xy - centres[k], axis=1)
             print(f"  missed segment {k:2d} (stroke {stroke}, {pos + 1}/{W.SEGMENTS_PER_STROKE}): {why}; "
                   f"closest pad centre {d.min() * 1000:.1f} mm (force then {f[d.argmin()]:.1f} N)")
+
+    if summary:
+        a = np.array(summary, dtype=float)
+        print(f"\n{len(a)} episodes with contact ({int(a[:, 0].sum())} succeeded): first contact, median distance to the "
+              f"expert's contact point {np.median(a[:, 1]) * 1000:.1f} mm, to the board centre {np.median(a[:, 2]) * 1000:.1f} mm "
+              f"(the expert's contact point itself: median {np.median(a[:, 3]) * 1000:.1f} mm from the centre)")
+        print("| outcome | episodes | first contact to the expert's contact point (median, mm) | to the board centre (median, mm) |")
+        print("|---|---:|---:|---:|")
+        for name, m in (("succeeded", a[:, 0] == 1), ("failed", a[:, 0] == 0)):
+            if m.any():
+                print(f"| {name} | {int(m.sum())} | {np.median(a[m, 1]) * 1000:.1f} | {np.median(a[m, 2]) * 1000:.1f} |")
 
 
 if __name__ == "__main__":
