@@ -99,14 +99,14 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_link: str |
              "Simulated numbers (MuJoCo, scripted-expert demonstrations) next to the paper's real-robot numbers; "
              "they are measured, not tuned: every method gets the same demonstrations, training budget, "
              "seeds and evaluation episodes.", ""]
-    lines += ["## Table \"Benchmark Results\"", "",
-              "| Methods | Observation | Action | Test scenario | Success (sim, ours) | Success (paper, real) |",
-              "|---|---|---|---|---:|---:|"]
-    for r in results:
-        if r.row.table != "benchmark":
-            continue
-        lines.append(f"| {r.row.name} | {r.row.observation} | {r.row.action} | {SCENARIO_NAMES.get(r.row.scenario, r.row.scenario)} "
-                     f"| {r.successes} / {r.n} | {r.row.paper} |")
+    bench = [r for r in results if r.row.table == "benchmark"]
+    if bench:  # a run of other tables only (e.g. --budget medium: coarse) has no row of it
+        lines += ["## Table \"Benchmark Results\"", "",
+                  "| Methods | Observation | Action | Test scenario | Success (sim, ours) | Success (paper, real) |",
+                  "|---|---|---|---|---:|---:|"]
+        for r in bench:
+            lines.append(f"| {r.row.name} | {r.row.observation} | {r.row.action} | {SCENARIO_NAMES.get(r.row.scenario, r.row.scenario)} "
+                         f"| {r.successes} / {r.n} | {r.row.paper} |")
     ext = [r for r in results if r.row.table == "extreme"]
     if ext:
         lines += ["", "## Table \"extreme transformations\" (EquiContact, ground-truth reference frames)", "",

@@ -52,3 +52,18 @@ def test_portable_command_only_rewrites_paths_under_the_output_dir():
     base = Path("/data/run")
     cmd = ["/opt/venv/bin/lerobot-eval", "--output_dir=/data/run/eval/x", "--root", "/data/run", "/data/run2/y", "a b"]
     assert portable_command(cmd, base) == "lerobot-eval --output_dir=eval/x --root . /data/run2/y 'a b'"
+
+
+def test_report_has_only_the_tables_that_have_rows(tmp_path):
+    """A run of the coarse table alone (``--budget medium``) prints no empty "Benchmark Results" table."""
+    from lerobot_equicontact.benchmark.report import EvalResult
+
+    plan = _plan((tmp_path / "out").resolve())
+    coarse = next(r for r in bench.ROWS if r.table == "coarse")
+    benchmark = next(r for r in bench.ROWS if r.table == "benchmark")
+    episodes = [{"episode": i, "success": i > 0, "sum_reward": 1.0} for i in range(3)]
+    only_coarse = render(plan, [EvalResult(coarse, episodes, 1000)], {}, None, 0.0)
+    assert "coarse reference frames" in only_coarse and "| 2 / 3 |" in only_coarse
+    assert '## Table "Benchmark Results"' not in only_coarse
+    both = render(plan, [EvalResult(benchmark, episodes, 1000), EvalResult(coarse, episodes, 1000)], {}, None, 0.0)
+    assert '## Table "Benchmark Results"' in both and "coarse reference frames" in both
