@@ -23,10 +23,9 @@ import numpy as np
 import torch
 
 from lerobot_equicontact import geometry as geo
-from lerobot_equicontact.reference.evaluation import reference_error
 from lerobot_equicontact.reference.base import SceneObservation
 from lerobot_equicontact.reference.diffedf import DiffEDFReference
-from lerobot_equicontact.reference.evaluation import COLUMNS, format_rmse_row, pose_errors
+from lerobot_equicontact.reference.evaluation import COLUMNS, format_rmse_row, pose_errors, reference_error
 from lerobot_equicontact.reference.postprocess import resolve_yaw_symmetry
 from lerobot_equicontact.reference.scenes import simulated_peg_scenes
 

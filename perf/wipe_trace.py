@@ -36,21 +36,16 @@ def main() -> None:
     os.environ.setdefault("TQDM_DISABLE", "1")
     torch.set_num_threads(1)
 
-    from lerobot_equicontact import geometry as geo
     from lerobot_equicontact.envs.tasks import wipe as W
+    from lerobot_equicontact.envs.wipe_expert import wipe_path
 
     traces: list[dict] = []
     orig = W.WipeTask.update
 
     def update(self):  # log the pad's pose, force and the segments geometrically under it, every env step
         orig(self)
-        with geo.checks_disabled():
-            pad = self.env.ee_pose_in_platform()
-            board_in_pad = geo.se3_inverse(pad)
-        pts = np.c_[self.centres, np.zeros(len(self.centres))]
-        local = pts @ board_in_pad[:3, :3].T + board_in_pad[:3, 3]
-        under = (np.abs(local[:, 0]) <= W.PAD_HALF[0]) & (np.abs(local[:, 1]) <= W.PAD_HALF[1]) & (np.abs(local[:, 2]) <= W.PAD_REACH)
-        traces.append({"xy": pad[:2, 3].copy(), "z": float(pad[2, 3]), "f": self.normal_force, "under": under,
+        pad = self.env.ee_pose_in_platform()
+        traces.append({"xy": pad[:2, 3].copy(), "z": float(pad[2, 3]), "f": self.normal_force, "under": self.segments_under_pad(),
                        "erased": self.erased.copy(), "vertices": self.vertices.copy(), "centres": self.centres.copy(),
                        "peak": self.peak_force})
 
@@ -58,13 +53,12 @@ def main() -> None:
 
     if args.start_over_line:
         from lerobot_equicontact.envs.core import EquiContactEnv as _Core
-        from lerobot_equicontact.envs.wipe_expert import wipe_path as _path
 
         place = _Core._place
 
         def shifted_place(self, platform, start):  # the line is sampled before the tool is placed
             start = start.copy()
-            start[:2, 3] += _path(self.task_impl.vertices)[0]
+            start[:2, 3] += wipe_path(self.task_impl.vertices)[0]
             return place(self, platform, start)
 
         _Core._place = shifted_place
@@ -112,8 +106,6 @@ def main() -> None:
         def run(seed):
             ret = rollout(vec, policy, env_pre, env_post, pre, post, seeds=[seed])
             return bool(ret["success"][0].any()), env.task_impl
-
-    from lerobot_equicontact.envs.wipe_expert import wipe_path
 
     summary = []
     for seed in args.seeds:

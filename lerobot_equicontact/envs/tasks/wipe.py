@@ -199,6 +199,15 @@ class WipeTask(Task):
                 total += float(self._f6[0])
         return total
 
+    def segments_under_pad(self) -> np.ndarray:
+        """``(N,)`` bool: the segments whose centre lies under the pad's face (pad frame ``|x|, |y|``
+        inside the pad, the face within ``PAD_REACH`` of the board), whatever the force."""
+        with geo.checks_disabled():
+            board_in_pad = geo.se3_inverse(self.env.ee_pose_in_platform())
+        pts = np.c_[self.centres, np.zeros(len(self.centres))]
+        local = pts @ board_in_pad[:3, :3].T + board_in_pad[:3, 3]
+        return (np.abs(local[:, 0]) <= PAD_HALF[0]) & (np.abs(local[:, 1]) <= PAD_HALF[1]) & (np.abs(local[:, 2]) <= PAD_REACH)
+
     def erased_fraction(self) -> float:
         return float(self.erased.mean())
 
@@ -210,12 +219,7 @@ class WipeTask(Task):
         self.peak_force = max(self.peak_force, f)
         if not (ERASE_FORCE_MIN <= f <= ERASE_FORCE_MAX):
             return
-        with geo.checks_disabled():
-            board_in_pad = geo.se3_inverse(self.env.ee_pose_in_platform())
-        pts = np.c_[self.centres, np.zeros(len(self.centres))]
-        local = pts @ board_in_pad[:3, :3].T + board_in_pad[:3, 3]
-        under = (np.abs(local[:, 0]) <= PAD_HALF[0]) & (np.abs(local[:, 1]) <= PAD_HALF[1]) & (np.abs(local[:, 2]) <= PAD_REACH)
-        new = under & ~self.erased
+        new = self.segments_under_pad() & ~self.erased
         if new.any():
             self.erased |= new
             self.env.model.geom_rgba[self.segment_geoms[new], 3] = 0.0
