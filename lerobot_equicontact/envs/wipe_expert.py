@@ -8,8 +8,9 @@ pose) from the task's marker line (privileged) and mapped to the world only at t
 
 Phases (board frame, ``z`` into the board, the surface at ``z = 0``):
 
-1. ``align``: the pad flat on the board's axis, ``PRE_HEIGHT`` above the line's first vertex moved
-   back by ``LEAD`` along the first stroke, its long side across the line (``pad_across_line``: its
+1. ``align``: the pad flat on the board's axis, ``PRE_HEIGHT`` above the line's start moved
+   back by ``LEAD`` along the first stroke (the start: the line's end nearer the tool's start
+   position, ``start_at_nearest_end``), its long side across the line (``pad_across_line``: its
    short side along the strokes' mean heading, modulo the pad's half-turn symmetry: a yaw within
    +-90 deg of the board's ``x``);
 2. ``press``: descend at ``DESCENT_SPEED`` to ``CONTACT_PUSH`` below the surface (the CONTACT
@@ -64,6 +65,11 @@ class ScriptedWipeExpert(PoseCommandExpert):
     #: 15 mm shift of the whole path, 18/20 instead of 12/20 at 20 mm), and the small-budget policy
     #: trained on it wipes 16/20 on flat OOD instead of 7/20 (docs/results.md, "Wiping")
     pad_across_line: bool = True
+    #: ``True`` (default): start at the line's end nearer the tool's start position (board plane), as a
+    #: person does. The task's vertex order is arbitrary and invisible in the images: starting always
+    #: at vertex 0 shows the policy two equally likely targets for one image, which imitation averages
+    #: to a touchdown between the line's ends (``perf/wipe_trace.py``; docs/results.md, "Wiping")
+    start_at_nearest_end: bool = True
 
     def __init__(self, env, align_noise: float = 0.0015, seed: int | None = None):
         super().__init__(env, align_noise, seed)
@@ -82,8 +88,10 @@ class ScriptedWipeExpert(PoseCommandExpert):
         if self._cmd is None:
             self._cmd = ee.copy()
         if self._path is None:
-            self._path = wipe_path(task.vertices) + self.offset
             v = task.vertices
+            if self.start_at_nearest_end and np.linalg.norm(v[-1] - ee[:2, 3]) < np.linalg.norm(v[0] - ee[:2, 3]):
+                v = v[::-1]
+            self._path = wipe_path(v) + self.offset
             heading = sum((b - a) / np.linalg.norm(b - a) for a, b in zip(v[:-1], v[1:]))
             h = math.atan2(heading[1], heading[0])
             # the pad is symmetric under a half turn: the yaw within +-90 deg of the board's x (the
