@@ -149,6 +149,27 @@ def test_the_expert_wipes_the_line_with_the_papers_gain_sequence(env, seed):
     assert order == [GainMode.HIGH, GainMode.CONTACT]  # high-gain alignment, surface-contact mode while wiping
 
 
+@pytest.mark.parametrize("start_x", [-0.06, 0.06])
+def test_the_expert_starts_at_the_lines_end_nearer_the_tool(env, start_x):
+    """The line's vertex order is arbitrary (invisible in the images): the expert touches down before
+    whichever end is nearer the tool, the same for the line given in either order."""
+    from lerobot_equicontact.envs.wipe_expert import LEAD
+
+    start = geo.make_pose(np.eye(3), np.array([start_x, 0.0, -0.01]))
+    touchdowns = []
+    for line in (LINE, LINE[::-1]):
+        obs, _ = env.reset(seed=0, options={"start_pose": start, "marker_line": line})
+        expert = env.task_impl.make_expert(env, seed=0)
+        expert.align_noise = 0.0
+        expert.reset(seed=0)
+        while expert.phase == "align":
+            obs, *_ = env.step(expert.act(obs))
+        touchdowns.append(expert._path[0])
+    near = LINE[0] if start_x < 0 else LINE[-1]
+    for p in touchdowns:
+        assert np.allclose(p, near + np.sign(near) * LEAD, atol=1e-9)  # LEAD beyond the nearer end, on the line
+
+
 def test_env_and_gac_are_equivariant_under_a_platform_move():
     """As tests/envs/test_env_equivariance.py for insertion (floating tool): env A at the training
     pose runs the expert, env B at ``g_l P`` receives A's actions moved by ``g_l``; the board-frame
