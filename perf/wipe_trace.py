@@ -37,7 +37,7 @@ def main() -> None:
     torch.set_num_threads(1)
 
     from lerobot_equicontact.envs.tasks import wipe as W
-    from lerobot_equicontact.envs.wipe_expert import wipe_path
+    from lerobot_equicontact.envs.wipe_expert import nearest_end_first, wipe_path
 
     traces: list[dict] = []
     orig = W.WipeTask.update
@@ -58,7 +58,7 @@ def main() -> None:
 
         def shifted_place(self, platform, start):  # the line is sampled before the tool is placed
             start = start.copy()
-            start[:2, 3] += wipe_path(self.task_impl.vertices)[0]
+            start[:2, 3] += wipe_path(nearest_end_first(self.task_impl.vertices, start[:2, 3]))[0]
             return place(self, platform, start)
 
         _Core._place = shifted_place
@@ -127,7 +127,7 @@ def main() -> None:
         print(f"  line (board frame, mm): {np.round(vertices * 1000, 1).tolist()}")
         first = np.argmax(contact) if contact.any() else None
         if first is not None:
-            start = wipe_path(vertices)[0]  # where the expert's pad meets the board
+            start = wipe_path(nearest_end_first(vertices, xy[0]))[0]  # where the expert's pad meets the board
             d_start, d_centre = np.linalg.norm(xy[first] - start), np.linalg.norm(xy[first])
             summary.append((ok, d_start, d_centre, np.linalg.norm(start)))
             print(f"  first contact at step {first}, pad at {np.round(xy[first] * 1000, 1).tolist()} mm: "

@@ -47,6 +47,13 @@ def wipe_path(vertices: np.ndarray) -> np.ndarray:
     return np.vstack([v[0] - LEAD * d0, v[1:-1], v[-1] + LEAD * d1]) if len(v) > 2 else np.vstack([v[0] - LEAD * d0, v[-1] + LEAD * d1])
 
 
+def nearest_end_first(vertices: np.ndarray, tool_xy: np.ndarray) -> np.ndarray:
+    """The line's vertices ordered to start at the end nearer ``tool_xy`` (board plane; a tie keeps
+    the given order)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    return v[::-1] if np.linalg.norm(v[-1] - tool_xy) < np.linalg.norm(v[0] - tool_xy) else v
+
+
 def along(path: np.ndarray, s: float) -> np.ndarray:
     """The point at arc length ``s`` along a polyline (clamped to its ends)."""
     for a, b in zip(path[:-1], path[1:]):
@@ -88,9 +95,7 @@ class ScriptedWipeExpert(PoseCommandExpert):
         if self._cmd is None:
             self._cmd = ee.copy()
         if self._path is None:
-            v = task.vertices
-            if self.start_at_nearest_end and np.linalg.norm(v[-1] - ee[:2, 3]) < np.linalg.norm(v[0] - ee[:2, 3]):
-                v = v[::-1]
+            v = nearest_end_first(task.vertices, ee[:2, 3]) if self.start_at_nearest_end else task.vertices
             self._path = wipe_path(v) + self.offset
             heading = sum((b - a) / np.linalg.norm(b - a) for a, b in zip(v[:-1], v[1:]))
             h = math.atan2(heading[1], heading[0])
