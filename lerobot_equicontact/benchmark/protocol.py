@@ -8,7 +8,7 @@ against them and :mod:`lerobot_equicontact.benchmark.runner` executes them. The 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ..errors import UserError
 from ..geometry.noise import PAPER_REFERENCE_NOISE
@@ -50,6 +50,18 @@ class Budget:
     #: the report's tables whose rows run when ``--rows`` is not given (:data:`TABLES`)
     tables: tuple[str, ...] = ("benchmark", "extreme", "coarse", "tasks")
     note: str = ""
+    #: per-task changes of the recipe, ``{task: {"episodes" | "train_steps" | "lighting": value}}``,
+    #: for every method trained on that task's demonstrations (its collect, trainings and rows); an
+    #: explicit ``--episodes`` / ``--train-steps`` / ``--lighting`` overrides them (:data:`TASK_RECIPE_KEYS`)
+    task_recipes: dict = field(default_factory=dict)
+
+
+#: What a budget's ``task_recipes`` may change.
+TASK_RECIPE_KEYS = ("episodes", "train_steps", "lighting")
+#: Screwing on the CPU budget (issue #15, docs/results.md "Screwing with a light that moves with the
+#: wrist cameras"): 100 demonstrations and 3000 steps (30 x 1000 left the search unlearned: 15/16/14
+#: on flat OOD, tilted 30, y45) under the light that moves with the cameras (x135: 17/20 instead of 11/20).
+SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist"}
 
 
 SMALL_MODEL = {"dim_model": 128, "dim_feedforward": 512, "n_encoder_layers": 2, "n_decoder_layers": 1,
@@ -63,12 +75,12 @@ BUDGETS: dict[str, Budget] = {
     "tiny": Budget(2, 2, 2, 1, 32, "floating", TINY_MODEL, episode_length=15, force_episodes=1, eval_batch_size=1,
                    reference_noise=False, edf_steps=2, edf_scenes=2, localizer_frames=12, localizer_steps=2, note="smoke test only: the numbers mean nothing"),
     "small": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
-                    reference_noise=False, tables=("benchmark", "extreme"),
+                    reference_noise=False, tables=("benchmark", "extreme"), task_recipes={"screw": SCREW_CPU_RECIPE},
                     note="the default: the paper's two tables on a 2-core CPU (docs/results.md states its time)"),
     # The second CPU budget of issue #13: the coarse-reference-frame table alone, on small's recipe (same
     # demonstrations and EquiContact training: run both with one --output-dir and medium reuses small's stages).
     "medium": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
-                     reference_noise=False, tables=("coarse",),
+                     reference_noise=False, tables=("coarse",), task_recipes={"screw": SCREW_CPU_RECIPE},
                      note="the coarse-reference-frame table (issue #13) on small's recipe; docs/results.md states its time"),
     "full": Budget(100, 30000, 16, 20, 128, "arm", PAPER_MODEL, force_episodes=5, eval_batch_size=10,
                    note="for a GPU machine (--device cuda): the 7-DoF arm, paper-size transformer"),

@@ -171,6 +171,7 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_link: str |
               ("with reference-noise augmentation (+-20 mm, +-8 deg per axis)." if b.reference_noise else
                "WITHOUT reference-noise augmentation (`--policy.reference_noise=false`: at this budget the "
                "untrained wrist cameras cannot replace the GCEV for the last millimetres, see docs/policy.md)."),
+              *_task_recipe_lines(plan),
               f"* Evaluation: `lerobot-eval`, {plan.eval_episodes} episodes per row, episode i of every row uses env "
               f"seed {plan.eval_seed}+i (same platform poses and start poses across methods), "
               f"`--env.clip_actions=true` for every method; G-CompACT's network runs on "
@@ -195,6 +196,19 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_link: str |
               f"This invocation: {total_wall_s / 60:.1f} min wall.", ""]
     lines += commands_section(plan.commands, plan.out)
     return "\n".join(lines)
+
+
+def _task_recipe_lines(plan: Any) -> list[str]:
+    """A protocol line per task of the rows whose recipe differs from the above (``Budget.task_recipes``)."""
+    names = {"episodes": "demonstrations", "train_steps": "training steps", "lighting": "lighting"}
+    lines = []
+    for task in sorted({METHODS[r.method].task for r in plan.rows}):
+        changes = getattr(plan, "task_recipes", {}).get(task)
+        if changes:
+            lines.append(f"* {TASK_NAMES[task]} (every method on its demonstrations): "
+                         + ", ".join(f"{names[k]} {v}" for k, v in changes.items())
+                         + " instead (the budget's per-task recipe, `benchmark/protocol.py`).")
+    return lines
 
 
 def write_outputs(plan: Any, results: list[EvalResult], profiles: dict, results_dir: Path, report: Path, total_wall_s: float) -> str:

@@ -58,8 +58,22 @@ class Plan:
     eval_seed: int
     log: Path
     jobs: int = 1
+    #: the budget's per-task recipe changes less the ones given explicitly (``Budget.task_recipes``)
+    task_recipes: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
     commands: list[list[str]] = field(default_factory=list)  # argv of every stage; the report prints them portably
+
+    def recipe(self, task: str) -> dict:
+        """``{"episodes", "train_steps", "lighting"}`` of the methods trained on ``task``'s demonstrations."""
+        base = {"episodes": self.episodes, "train_steps": self.train_steps, "lighting": self.budget.lighting}
+        return {**base, **self.task_recipes.get(task, {})}
+
+
+def task_recipes(budget: Budget, **given) -> dict:
+    """``budget.task_recipes`` less the settings given explicitly (``given``: the ``--episodes``,
+    ``--train-steps`` and ``--lighting`` overrides, None where not given): an explicit flag applies to
+    every task."""
+    return {t: {k: v for k, v in r.items() if given.get(k) is None} for t, r in budget.task_recipes.items()}
 
 
 def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_BUDGET, *,
@@ -93,6 +107,7 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
         force_episodes=b.force_episodes if force_episodes is None else force_episodes,
         rows=select_rows(rows, b, tables), device=device, seed=seed, eval_seed=eval_seed,
         log=out / "logs", jobs=max(1, jobs),
+        task_recipes=task_recipes(b, episodes=episodes, train_steps=train_steps, lighting=lighting),
     )
     if force:
         for d in ("data", "train", "eval", "force_profile", "timings.json"):
@@ -138,7 +153,8 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
             cmd_note = f"in-process rollouts ({plan.force_episodes} per method, seeds {plan.eval_seed}..)"
             print(f"\nForce profiles: {cmd_note}", flush=True)
             profiles = force_profiles(
-                {k: (name, ckpts[m], env_overrides) for k, (name, m, env_overrides) in wanted.items()},
+                {k: (name, ckpts[m], {"lighting": plan.recipe(METHODS[m].task)["lighting"], **env_overrides})
+                 for k, (name, m, env_overrides) in wanted.items()},
                 n_episodes=plan.force_episodes, first_seed=plan.eval_seed, device=plan.device,
                 env_kwargs=env_kwargs(plan),
             )
@@ -211,13 +227,14 @@ def collect(plan: Plan, task: str = "insert") -> Path:
     """The task's world-frame demonstrations on the flat training platform (``collect``)."""
     prefix = TASK_DATA[task]
     world = plan.out / "data" / f"{prefix}_world"
+    r = plan.recipe(task)
     cmd = [bin_path("lerobot-equicontact"), "collect", *([] if task == "insert" else ["--task", task]),
            "--output-repo-id", f"local/{prefix}_world", "--root", str(world),
-           "--episodes", str(plan.episodes), "--preset", "flat_in_dist", "--embodiment", plan.budget.embodiment,
+           "--episodes", str(r["episodes"]), "--preset", "flat_in_dist", "--embodiment", plan.budget.embodiment,
            "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed),
-           *(["--lighting", plan.budget.lighting] if plan.budget.lighting != "world" else [])]
+           *(["--lighting", r["lighting"]] if r["lighting"] != "world" else [])]
     plan.commands.append(cmd)
-    if not has_episodes(world, plan.episodes):  # absent, or kept short by a stopped collect
+    if not has_episodes(world, r["episodes"]):  # absent, or kept short by a stopped collect
         shutil.rmtree(world, ignore_errors=True)
         for target in ("ee", "world_pose", "world_pose_wrench"):  # views of the old data
             shutil.rmtree(plan.out / "data" / f"{prefix}_{target}", ignore_errors=True)
@@ -264,9 +281,10 @@ def train_cmd(plan: Plan, method: Method, dataset: Path, train_dir: Path) -> lis
         if not plan.budget.reference_noise:
             cmd.append("--policy.reference_noise=false")
     cmd += [f"--policy.{k}={v}" for k, v in m.items()]
+    steps = plan.recipe(method.task)["train_steps"]
     cmd += ["--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=0.01",
-            f"--steps={plan.train_steps}", f"--batch_size={plan.batch_size}", "--num_workers=0",
-            f"--save_freq={plan.train_steps}", f"--log_freq={max(1, plan.train_steps // 10)}",
+            f"--steps={steps}", f"--batch_size={plan.batch_size}", "--num_workers=0",
+            f"--save_freq={steps}", f"--log_freq={max(1, steps // 10)}",
             f"--seed={plan.seed}", f"--output_dir={train_dir}", "--wandb.enable=false"]
     return cmd
 
@@ -349,17 +367,20 @@ def attach(plan: Plan, method: Method, base_ckpt: Path, localizer: Path) -> Path
     return ckpt
 
 
-def env_kwargs(plan: Plan) -> dict:
+def env_kwargs(plan: Plan, task: str = "insert") -> dict:
+    """The evaluation env's settings common to the rows of methods trained on ``task``."""
     kw = {"embodiment": plan.budget.embodiment, "image_size": plan.budget.image_size, "clip_actions": True}
     if plan.budget.episode_length:
         kw["episode_length"] = plan.budget.episode_length
-    if plan.budget.lighting != "world":
-        kw["lighting"] = plan.budget.lighting
+    lighting = plan.recipe(task)["lighting"]
+    if lighting != "world":
+        kw["lighting"] = lighting
     return kw
 
 
 def eval_cmd(plan: Plan, row: Row, ckpt: Path, eval_dir: Path) -> list[str]:
-    env = [f"--env.{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in env_kwargs(plan).items()]
+    kw = env_kwargs(plan, METHODS[row.method].task)
+    env = [f"--env.{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in kw.items()]
     backend = ([f"--policy.inference_backend={gcompact_backend(plan.device)}"]
                if METHODS[row.method].policy_type == "gcompact" else [])
     return [bin_path("lerobot-eval"), f"--policy.path={ckpt}", f"--policy.device={plan.device}", *backend,

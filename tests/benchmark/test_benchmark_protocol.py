@@ -45,6 +45,44 @@ def test_every_row_names_a_known_method_and_scenario_preset():
             assert METHODS[method.localizer_of].policy_type == "gcompact" and not METHODS[method.localizer_of].localizer_of
 
 
+def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_path):
+    """``Budget.task_recipes`` (screwing's 100 x 3000 under the wrist light on the small budget): the
+    task's collect, every training on its demonstrations and its rows' evaluations take the recipe;
+    the other tasks keep the budget's; an explicit ``--episodes`` / ``--train-steps`` / ``--lighting``
+    applies to every task."""
+    from lerobot_equicontact.benchmark import runner
+
+    for budget in BUDGETS.values():
+        for task, recipe in budget.task_recipes.items():
+            assert task in protocol.TASK_DATA and recipe and set(recipe) <= set(protocol.TASK_RECIPE_KEYS)
+    assert BUDGETS["small"].task_recipes["screw"] == {"episodes": 100, "train_steps": 3000, "lighting": "wrist"}
+    b = dataclasses.replace(BUDGETS["small"], task_recipes={"screw": {"episodes": 7, "train_steps": 9, "lighting": "wrist"}})
+    assert runner.task_recipes(b, episodes=None, train_steps=None, lighting=None) == b.task_recipes
+    assert runner.task_recipes(b, episodes=5, train_steps=None, lighting="world") == {"screw": {"train_steps": 9}}
+    plan = runner.Plan(out=tmp_path, budget_name="small", budget=b, episodes=30, train_steps=1000, batch_size=8,
+                       eval_episodes=20, force_episodes=0, rows=[], device="cpu", seed=0, eval_seed=1000,
+                       log=tmp_path / "logs", task_recipes=runner.task_recipes(b))
+    assert plan.recipe("screw") == {"episodes": 7, "train_steps": 9, "lighting": "wrist"}
+    assert plan.recipe("wipe") == plan.recipe("insert") == {"episodes": 30, "train_steps": 1000, "lighting": "world"}
+    for key, steps in (("equicontact_screw", 9), ("compact_screw", 9), ("equicontact_wipe", 1000), ("equicontact", 1000)):
+        cmd = runner.train_cmd(plan, METHODS[key], tmp_path, tmp_path / key)
+        assert f"--steps={steps}" in cmd and f"--save_freq={steps}" in cmd, key
+    for row in ROWS:
+        if row.key in ("equicontact_screw", "equicontact_wipe", "equicontact_gt"):
+            cmd = runner.eval_cmd(plan, row, tmp_path, tmp_path / "e")
+            assert ("--env.lighting=wrist" in cmd) == (row.key == "equicontact_screw"), row.id
+    (tmp_path / "data").mkdir()
+    calls = []
+    runner_stage, runner.stage = runner.stage, lambda plan, name, cmd, fn=None: calls.append(cmd)
+    try:
+        runner.collect(plan, "screw"), runner.collect(plan, "wipe")
+    finally:
+        runner.stage = runner_stage
+    screw, wipe = calls
+    assert screw[screw.index("--episodes") + 1] == "7" and screw[screw.index("--lighting") + 1] == "wrist"
+    assert wipe[wipe.index("--episodes") + 1] == "30" and "--lighting" not in wipe
+
+
 def test_select_rows_keeps_the_order_asked_and_refuses_unknown_ids():
     from lerobot_equicontact.errors import UserError
 
