@@ -16,8 +16,10 @@ import numpy as np
 
 
 def rollout_wrenches(ckpt: Path, env_overrides: dict, n_episodes: int, first_seed: int,
-                     device: str = "cpu", env_kwargs: dict | None = None, preset: str = "flat_in_dist") -> list[dict]:
-    """``n_episodes`` rollouts of checkpoint ``ckpt``; per episode ``{seed, success, wrench (T, 6)}``."""
+                     device: str = "cpu", env_kwargs: dict | None = None, preset: str = "flat_in_dist",
+                     policy_overrides: dict | None = None) -> list[dict]:
+    """``n_episodes`` rollouts of checkpoint ``ckpt``; per episode ``{seed, success, wrench (T, 6)}``.
+    ``policy_overrides``: fields of the saved policy config to change, as ``lerobot-eval --policy.<field>=``."""
     import torch
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.envs.factory import make_env, make_env_pre_post_processors
@@ -30,6 +32,8 @@ def rollout_wrenches(ckpt: Path, env_overrides: dict, n_episodes: int, first_see
     policy_cfg = PreTrainedConfig.from_pretrained(ckpt)
     policy_cfg.pretrained_path = Path(ckpt)
     policy_cfg.device = device
+    for k, v in (policy_overrides or {}).items():
+        setattr(policy_cfg, k, v)
     policy = make_policy(policy_cfg, env_cfg=env_cfg)
     policy.eval()
     pre, post = make_pre_post_processors(policy_cfg=policy_cfg, pretrained_path=str(ckpt),
@@ -54,12 +58,14 @@ def rollout_wrenches(ckpt: Path, env_overrides: dict, n_episodes: int, first_see
 
 def force_profiles(methods: dict[str, tuple[str, Path, dict]], n_episodes: int, first_seed: int,
                    device: str = "cpu", env_kwargs: dict | None = None) -> dict[str, Any]:
-    """``{key: {name, episodes}}`` for ``methods = {key: (display name, checkpoint, env overrides)}``."""
+    """``{key: {name, episodes}}`` for ``methods = {key: (display name, checkpoint, env overrides[,
+    policy overrides])}``."""
     from tqdm import tqdm
 
     out = {}
-    for key, (name, ckpt, overrides) in tqdm(methods.items(), desc="force-profile rollouts"):
-        out[key] = {"name": name, "episodes": rollout_wrenches(ckpt, overrides, n_episodes, first_seed, device, env_kwargs)}
+    for key, (name, ckpt, overrides, *policy) in tqdm(methods.items(), desc="force-profile rollouts"):
+        out[key] = {"name": name, "episodes": rollout_wrenches(ckpt, overrides, n_episodes, first_seed, device, env_kwargs,
+                                                               policy_overrides=policy[0] if policy else None)}
     return out
 
 

@@ -56,12 +56,22 @@ class Budget:
     task_recipes: dict = field(default_factory=dict)
 
 
-#: What a budget's ``task_recipes`` may change.
-TASK_RECIPE_KEYS = ("episodes", "train_steps", "lighting")
+#: What a budget's ``task_recipes`` may change (``temporal_ensemble_coeff``: the evaluation's, as
+#: ``lerobot-eval --policy.temporal_ensemble_coeff``; training does not use it).
+TASK_RECIPE_KEYS = ("episodes", "train_steps", "lighting", "temporal_ensemble_coeff")
+#: ACT's temporal-ensembling coefficient (the paper's and ACT's 0.01: nearly uniform weights, the
+#: oldest slightly favoured), saved with every benchmark checkpoint.
+TEMPORAL_ENSEMBLE_COEFF = 0.01
 #: Screwing on the CPU budget (issue #15, docs/results.md "Screwing with a light that moves with the
 #: wrist cameras"): 100 demonstrations and 3000 steps (30 x 1000 left the search unlearned: 15/16/14
 #: on flat OOD, tilted 30, y45) under the light that moves with the cameras (x135: 17/20 instead of 11/20).
 SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist"}
+#: Wiping on the CPU budget (issue #15, docs/results.md "Wiping: reactive temporal ensembling"): the
+#: newest chunk predictions weighted most (w_i = exp(0.1 i), i = 0 the oldest). With 0.01 the executed
+#: action averages predictions made up to one chunk (1 s) ago, made before the ink ahead was in view,
+#: and the pad cuts the line's bend and stops short of its ends.
+WIPE_CPU_RECIPE = {"temporal_ensemble_coeff": -0.1}
+CPU_TASK_RECIPES = {"screw": SCREW_CPU_RECIPE, "wipe": WIPE_CPU_RECIPE}
 
 
 SMALL_MODEL = {"dim_model": 128, "dim_feedforward": 512, "n_encoder_layers": 2, "n_decoder_layers": 1,
@@ -75,12 +85,12 @@ BUDGETS: dict[str, Budget] = {
     "tiny": Budget(2, 2, 2, 1, 32, "floating", TINY_MODEL, episode_length=15, force_episodes=1, eval_batch_size=1,
                    reference_noise=False, edf_steps=2, edf_scenes=2, localizer_frames=12, localizer_steps=2, note="smoke test only: the numbers mean nothing"),
     "small": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
-                    reference_noise=False, tables=("benchmark", "extreme"), task_recipes={"screw": SCREW_CPU_RECIPE},
+                    reference_noise=False, tables=("benchmark", "extreme"), task_recipes=CPU_TASK_RECIPES,
                     note="the default: the paper's two tables on a 2-core CPU (docs/results.md states its time)"),
     # The second CPU budget of issue #13: the coarse-reference-frame table alone, on small's recipe (same
     # demonstrations and EquiContact training: run both with one --output-dir and medium reuses small's stages).
     "medium": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
-                     reference_noise=False, tables=("coarse",), task_recipes={"screw": SCREW_CPU_RECIPE},
+                     reference_noise=False, tables=("coarse",), task_recipes=CPU_TASK_RECIPES,
                      note="the coarse-reference-frame table (issue #13) on small's recipe; docs/results.md states its time"),
     "full": Budget(100, 30000, 16, 20, 128, "arm", PAPER_MODEL, force_episodes=5, eval_batch_size=10,
                    note="for a GPU machine (--device cuda): the 7-DoF arm, paper-size transformer"),

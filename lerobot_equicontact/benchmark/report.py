@@ -200,7 +200,8 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_link: str |
 
 def _task_recipe_lines(plan: Any) -> list[str]:
     """A protocol line per task of the rows whose recipe differs from the above (``Budget.task_recipes``)."""
-    names = {"episodes": "demonstrations", "train_steps": "training steps", "lighting": "lighting"}
+    names = {"episodes": "demonstrations", "train_steps": "training steps", "lighting": "lighting",
+             "temporal_ensemble_coeff": "evaluation temporal-ensembling coefficient"}
     lines = []
     for task in sorted({METHODS[r.method].task for r in plan.rows}):
         changes = getattr(plan, "task_recipes", {}).get(task)

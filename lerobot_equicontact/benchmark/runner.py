@@ -29,8 +29,8 @@ from pathlib import Path
 from ..datasets.completeness import has_episodes
 from ..threads import stage_threads, thread_env
 from .stages import bin_path, format_command, gcompact_backend, read_episodes, run_timed
-from .protocol import (BUDGETS, DEFAULT_BUDGET, DIFFEDF_ROWS, FORCE_ROWS, PAPER_EDF_SCENES, METHODS, TASK_DATA, Budget,
-                       Method, Row, select_rows)
+from .protocol import (BUDGETS, DEFAULT_BUDGET, DIFFEDF_ROWS, FORCE_ROWS, PAPER_EDF_SCENES, METHODS, TASK_DATA,
+                       TEMPORAL_ENSEMBLE_COEFF, Budget, Method, Row, select_rows)
 
 #: Where data, checkpoints, evaluation outputs, logs and ``timings.json`` go (``--output-dir``).
 DEFAULT_OUTPUT_DIR = Path("outputs/benchmark")
@@ -64,8 +64,10 @@ class Plan:
     commands: list[list[str]] = field(default_factory=list)  # argv of every stage; the report prints them portably
 
     def recipe(self, task: str) -> dict:
-        """``{"episodes", "train_steps", "lighting"}`` of the methods trained on ``task``'s demonstrations."""
-        base = {"episodes": self.episodes, "train_steps": self.train_steps, "lighting": self.budget.lighting}
+        """``{"episodes", "train_steps", "lighting", "temporal_ensemble_coeff"}`` of the methods trained on
+        ``task``'s demonstrations."""
+        base = {"episodes": self.episodes, "train_steps": self.train_steps, "lighting": self.budget.lighting,
+                "temporal_ensemble_coeff": TEMPORAL_ENSEMBLE_COEFF}
         return {**base, **self.task_recipes.get(task, {})}
 
 
@@ -153,7 +155,8 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
             cmd_note = f"in-process rollouts ({plan.force_episodes} per method, seeds {plan.eval_seed}..)"
             print(f"\nForce profiles: {cmd_note}", flush=True)
             profiles = force_profiles(
-                {k: (name, ckpts[m], {"lighting": plan.recipe(METHODS[m].task)["lighting"], **env_overrides})
+                {k: (name, ckpts[m], {"lighting": plan.recipe(METHODS[m].task)["lighting"], **env_overrides},
+                     {"temporal_ensemble_coeff": plan.recipe(METHODS[m].task)["temporal_ensemble_coeff"]})
                  for k, (name, m, env_overrides) in wanted.items()},
                 n_episodes=plan.force_episodes, first_seed=plan.eval_seed, device=plan.device,
                 env_kwargs=env_kwargs(plan),
@@ -282,7 +285,7 @@ def train_cmd(plan: Plan, method: Method, dataset: Path, train_dir: Path) -> lis
             cmd.append("--policy.reference_noise=false")
     cmd += [f"--policy.{k}={v}" for k, v in m.items()]
     steps = plan.recipe(method.task)["train_steps"]
-    cmd += ["--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=0.01",
+    cmd += ["--policy.n_action_steps=1", f"--policy.temporal_ensemble_coeff={TEMPORAL_ENSEMBLE_COEFF}",
             f"--steps={steps}", f"--batch_size={plan.batch_size}", "--num_workers=0",
             f"--save_freq={steps}", f"--log_freq={max(1, steps // 10)}",
             f"--seed={plan.seed}", f"--output_dir={train_dir}", "--wandb.enable=false"]
@@ -383,6 +386,9 @@ def eval_cmd(plan: Plan, row: Row, ckpt: Path, eval_dir: Path) -> list[str]:
     env = [f"--env.{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in kw.items()]
     backend = ([f"--policy.inference_backend={gcompact_backend(plan.device)}"]
                if METHODS[row.method].policy_type == "gcompact" else [])
+    coeff = plan.recipe(METHODS[row.method].task)["temporal_ensemble_coeff"]
+    if coeff != TEMPORAL_ENSEMBLE_COEFF:  # the task's evaluation ensembling (the checkpoint saved the default)
+        backend.append(f"--policy.temporal_ensemble_coeff={coeff}")
     return [bin_path("lerobot-eval"), f"--policy.path={ckpt}", f"--policy.device={plan.device}", *backend,
             "--env.type=equicontact_pih", f"--env.preset={row.scenario}", *env, *row.env_flags,
             *([f"--env.reference=diffedf:{edf_dir(plan, DIFFEDF_ROWS[row.key])}"] if row.key in DIFFEDF_ROWS else []),

@@ -31,7 +31,7 @@ from .tasks.wipe import ERASE_FORCE_MIN
 
 PRE_HEIGHT = 0.008
 CONTACT_PUSH = 0.02  # m below the surface with the CONTACT mode's 300 N/m along z: ~6 N
-LEAD = 0.01  # m before the first and after the last vertex
+LEAD = 0.02  # m before the first and after the last vertex (10 mm until 2026-12-20: docs/results.md, "Wiping")
 MAX_SPEED = 0.08
 MAX_ANGULAR_SPEED = math.radians(90.0)
 DESCENT_SPEED = 0.03

@@ -56,21 +56,28 @@ def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_
         for task, recipe in budget.task_recipes.items():
             assert task in protocol.TASK_DATA and recipe and set(recipe) <= set(protocol.TASK_RECIPE_KEYS)
     assert BUDGETS["small"].task_recipes["screw"] == {"episodes": 100, "train_steps": 3000, "lighting": "wrist"}
-    b = dataclasses.replace(BUDGETS["small"], task_recipes={"screw": {"episodes": 7, "train_steps": 9, "lighting": "wrist"}})
+    assert BUDGETS["small"].task_recipes["wipe"] == {"temporal_ensemble_coeff": -0.1}
+    b = dataclasses.replace(BUDGETS["small"], task_recipes={"screw": {"episodes": 7, "train_steps": 9, "lighting": "wrist"},
+                                                            "wipe": {"temporal_ensemble_coeff": -0.2}})
     assert runner.task_recipes(b, episodes=None, train_steps=None, lighting=None) == b.task_recipes
-    assert runner.task_recipes(b, episodes=5, train_steps=None, lighting="world") == {"screw": {"train_steps": 9}}
+    assert runner.task_recipes(b, episodes=5, train_steps=None, lighting="world") == {
+        "screw": {"train_steps": 9}, "wipe": {"temporal_ensemble_coeff": -0.2}}
     plan = runner.Plan(out=tmp_path, budget_name="small", budget=b, episodes=30, train_steps=1000, batch_size=8,
                        eval_episodes=20, force_episodes=0, rows=[], device="cpu", seed=0, eval_seed=1000,
                        log=tmp_path / "logs", task_recipes=runner.task_recipes(b))
-    assert plan.recipe("screw") == {"episodes": 7, "train_steps": 9, "lighting": "wrist"}
-    assert plan.recipe("wipe") == plan.recipe("insert") == {"episodes": 30, "train_steps": 1000, "lighting": "world"}
+    assert plan.recipe("screw") == {"episodes": 7, "train_steps": 9, "lighting": "wrist", "temporal_ensemble_coeff": 0.01}
+    assert plan.recipe("wipe") == {"episodes": 30, "train_steps": 1000, "lighting": "world", "temporal_ensemble_coeff": -0.2}
+    assert plan.recipe("insert") == {"episodes": 30, "train_steps": 1000, "lighting": "world", "temporal_ensemble_coeff": 0.01}
     for key, steps in (("equicontact_screw", 9), ("compact_screw", 9), ("equicontact_wipe", 1000), ("equicontact", 1000)):
         cmd = runner.train_cmd(plan, METHODS[key], tmp_path, tmp_path / key)
         assert f"--steps={steps}" in cmd and f"--save_freq={steps}" in cmd, key
+        assert "--policy.temporal_ensemble_coeff=0.01" in cmd, key  # training saves the default; evaluation overrides it
     for row in ROWS:
         if row.key in ("equicontact_screw", "equicontact_wipe", "equicontact_gt"):
             cmd = runner.eval_cmd(plan, row, tmp_path, tmp_path / "e")
             assert ("--env.lighting=wrist" in cmd) == (row.key == "equicontact_screw"), row.id
+            assert ("--policy.temporal_ensemble_coeff=-0.2" in cmd) == (row.key == "equicontact_wipe"), row.id
+            assert "--policy.temporal_ensemble_coeff=0.01" not in cmd, row.id
     (tmp_path / "data").mkdir()
     calls = []
     runner_stage, runner.stage = runner.stage, lambda plan, name, cmd, fn=None: calls.append(cmd)
