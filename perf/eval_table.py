@@ -1,6 +1,6 @@
 """Success table of ``lerobot-eval`` output folders (probes run outside the benchmark command).
 
-    python perf/eval_table.py results/wipe_probes/*/            # one row per folder holding <row>/eval_info.json
+    python perf/eval_table.py results/wipe_probes_20261220/*/     # one row per <folder>/<row>/eval_info.json
 
 For every folder given, each sub-folder with an ``eval_info.json`` is one cell: successes / episodes,
 the mean of the episodes' largest reward (wiping: the final erased fraction) and the failed seeds

@@ -73,13 +73,11 @@ class ScriptedWipeExpert(PoseCommandExpert):
     #: trained on it wipes 16/20 on flat OOD instead of 7/20 (docs/results.md, "Wiping")
     pad_across_line: bool = True
     #: ``True`` (default): start at the line's end nearer the tool's start position (board plane), as a
-    #: person does. The task's vertex order is arbitrary and invisible in the images: starting always
-    #: at vertex 0 shows the policy two equally likely targets for one image, which imitation averages
-    #: to a touchdown between the line's ends (``perf/wipe_trace.py``; docs/results.md, "Wiping")
+    #: person does; the task's vertex order is arbitrary and invisible in the images. Measured
+    #: (docs/results.md, "Wiping: reactive temporal ensembling"): alone it did not move the policy's
+    #: touchdown and scored within or below the run-to-run spread; the benchmark's wiping rows were
+    #: trained with it and the 20 mm ``LEAD``, ``False`` is the ablation
     start_at_nearest_end: bool = True
-    #: ``True``: touch down below the tool's start position and slide there in contact to the line's
-    #: start (instead of aligning above the line's start in the air); off by default (probe)
-    touch_down_below_start: bool = False
 
     def __init__(self, env, align_noise: float = 0.0015, seed: int | None = None):
         super().__init__(env, align_noise, seed)
@@ -100,8 +98,6 @@ class ScriptedWipeExpert(PoseCommandExpert):
         if self._path is None:
             v = nearest_end_first(task.vertices, ee[:2, 3]) if self.start_at_nearest_end else task.vertices
             self._path = wipe_path(v) + self.offset
-            if self.touch_down_below_start:
-                self._path = np.vstack([ee[:2, 3], self._path])
             heading = sum((b - a) / np.linalg.norm(b - a) for a, b in zip(v[:-1], v[1:]))
             h = math.atan2(heading[1], heading[0])
             # the pad is symmetric under a half turn: the yaw within +-90 deg of the board's x (the

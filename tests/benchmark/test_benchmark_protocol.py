@@ -45,7 +45,7 @@ def test_every_row_names_a_known_method_and_scenario_preset():
             assert METHODS[method.localizer_of].policy_type == "gcompact" and not METHODS[method.localizer_of].localizer_of
 
 
-def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_path):
+def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_path, monkeypatch):
     """``Budget.task_recipes`` (screwing's 100 x 3000 under the wrist light on the small budget): the
     task's collect, every training on its demonstrations and its rows' evaluations take the recipe;
     the other tasks keep the budget's; an explicit ``--episodes`` / ``--train-steps`` / ``--lighting``
@@ -80,11 +80,9 @@ def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_
             assert "--policy.temporal_ensemble_coeff=0.01" not in cmd, row.id
     (tmp_path / "data").mkdir()
     calls = []
-    runner_stage, runner.stage = runner.stage, lambda plan, name, cmd, fn=None: calls.append(cmd)
-    try:
-        runner.collect(plan, "screw"), runner.collect(plan, "wipe")
-    finally:
-        runner.stage = runner_stage
+    monkeypatch.setattr(runner, "stage", lambda plan, name, cmd, fn=None: calls.append(cmd))
+    runner.collect(plan, "screw")
+    runner.collect(plan, "wipe")
     screw, wipe = calls
     assert screw[screw.index("--episodes") + 1] == "7" and screw[screw.index("--lighting") + 1] == "wrist"
     assert wipe[wipe.index("--episodes") + 1] == "30" and "--lighting" not in wipe
