@@ -57,8 +57,9 @@ class Budget:
 
 
 #: What a budget's ``task_recipes`` may change (``temporal_ensemble_coeff``: the evaluation's, as
-#: ``lerobot-eval --policy.temporal_ensemble_coeff``; training does not use it).
-TASK_RECIPE_KEYS = ("episodes", "train_steps", "lighting", "temporal_ensemble_coeff")
+#: ``lerobot-eval --policy.temporal_ensemble_coeff``; training does not use it; ``randomize_background``:
+#: the demonstrations', ``collect --randomize-background``; the evaluations keep the fixed table).
+TASK_RECIPE_KEYS = ("episodes", "train_steps", "lighting", "temporal_ensemble_coeff", "randomize_background")
 #: ACT's temporal-ensembling coefficient (the paper's and ACT's 0.01: nearly uniform weights, the
 #: oldest slightly favoured), saved with every benchmark checkpoint.
 TEMPORAL_ENSEMBLE_COEFF = 0.01
@@ -72,7 +73,7 @@ SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist"}
 #: and the pad cuts the line's bend and stops short of its ends. Under the light that moves with the
 #: cameras (docs/results.md "Wiping under the wrist light"), as for screwing: under the overhead light x135,
 #: its board turned away from that light, got 13/20 where the other poses got 18-19.
-WIPE_CPU_RECIPE = {"temporal_ensemble_coeff": -0.1, "lighting": "wrist"}
+WIPE_CPU_RECIPE = {"temporal_ensemble_coeff": -0.1, "lighting": "wrist", "randomize_background": True}
 CPU_TASK_RECIPES = {"screw": SCREW_CPU_RECIPE, "wipe": WIPE_CPU_RECIPE}
 
 

@@ -201,13 +201,14 @@ def render(plan: Any, results: list[EvalResult], profiles: dict, png_link: str |
 def _task_recipe_lines(plan: Any) -> list[str]:
     """A protocol line per task of the rows whose recipe differs from the above (``Budget.task_recipes``)."""
     names = {"episodes": "demonstrations", "train_steps": "training steps", "lighting": "lighting",
-             "temporal_ensemble_coeff": "evaluation temporal-ensembling coefficient"}
+             "temporal_ensemble_coeff": "evaluation temporal-ensembling coefficient",
+             "randomize_background": "demonstrations with a random table colour per episode"}
     lines = []
     for task in sorted({METHODS[r.method].task for r in plan.rows}):
         changes = getattr(plan, "task_recipes", {}).get(task)
         if changes:
             lines.append(f"* {TASK_NAMES[task]} (every method on its demonstrations): "
-                         + ", ".join(f"{names[k]} {v}" for k, v in changes.items())
+                         + ", ".join(names[k] if v is True else f"{names[k]} {v}" for k, v in changes.items())
                          + " instead (the budget's per-task recipe, `benchmark/protocol.py`).")
     return lines
 

@@ -64,10 +64,10 @@ class Plan:
     commands: list[list[str]] = field(default_factory=list)  # argv of every stage; the report prints them portably
 
     def recipe(self, task: str) -> dict:
-        """``{"episodes", "train_steps", "lighting", "temporal_ensemble_coeff"}`` of the methods trained on
-        ``task``'s demonstrations."""
+        """``{"episodes", "train_steps", "lighting", "temporal_ensemble_coeff", "randomize_background"}`` of
+        the methods trained on ``task``'s demonstrations."""
         base = {"episodes": self.episodes, "train_steps": self.train_steps, "lighting": self.budget.lighting,
-                "temporal_ensemble_coeff": TEMPORAL_ENSEMBLE_COEFF}
+                "temporal_ensemble_coeff": TEMPORAL_ENSEMBLE_COEFF, "randomize_background": False}
         return {**base, **self.task_recipes.get(task, {})}
 
 
@@ -235,7 +235,8 @@ def collect(plan: Plan, task: str = "insert") -> Path:
            "--output-repo-id", f"local/{prefix}_world", "--root", str(world),
            "--episodes", str(r["episodes"]), "--preset", "flat_in_dist", "--embodiment", plan.budget.embodiment,
            "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed),
-           *(["--lighting", r["lighting"]] if r["lighting"] != "world" else [])]
+           *(["--lighting", r["lighting"]] if r["lighting"] != "world" else []),
+           *(["--randomize-background"] if r["randomize_background"] else [])]
     plan.commands.append(cmd)
     if not has_episodes(world, r["episodes"]):  # absent, or kept short by a stopped collect
         shutil.rmtree(world, ignore_errors=True)

@@ -45,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--lighting", default="world", choices=LIGHTINGS,
                    help="world: a world-fixed light (default); wrist: the light moves with the wrist cameras "
                         "(evaluate with the same --env.lighting)")
+    p.add_argument("--randomize-background", action="store_true",
+                   help="a random table colour per episode, so that the policy does not key on the background "
+                        "around the board (evaluate without it; docs/env.md 'Lighting and background')")
     p.add_argument("--max-episode-steps", type=int, default=300)
     p.add_argument("--max-attempts", type=int, default=None, help="give up after this many attempts (default 2N+5)")
     p.add_argument("--push-to-hub", action="store_true")
@@ -90,6 +93,7 @@ def _collect(args: argparse.Namespace, collect_demonstrations):
         max_episode_steps=args.max_episode_steps,
         max_attempts=args.max_attempts,
         lighting=args.lighting,
+        randomize_background=args.randomize_background,
         **({} if args.execution_noise is None else
            {"execution_noise": (args.execution_noise[0] / 1000.0, args.execution_noise[1])}),
         push_to_hub=args.push_to_hub,

@@ -256,6 +256,7 @@ def collect_demonstrations(
     execution_noise: tuple[float, float] = DEFAULT_EXECUTION_NOISE,
     variant: str | None = None,
     lighting: str = "world",
+    randomize_background: bool = False,
 ) -> CollectionResult:
     """Record ``episodes`` successful expert demonstrations into the new dataset ``root``.
 
@@ -267,7 +268,8 @@ def collect_demonstrations(
     writing it. ``task="pick"``: the pick task with :class:`~lerobot_equicontact.envs.ScriptedPickExpert`;
     the action gets the gripper command as a 16th column named ``gripper.cmd`` and the episodes' task
     strings come from the paper's picking prompts. ``lighting``: the env's (``envs.scene.LIGHTINGS``; evaluate
-    with the same ``--env.lighting``). ``variant`` is the deprecated name of ``embodiment``.
+    with the same ``--env.lighting``). ``randomize_background``: a random table colour per episode (the env's;
+evaluate without it). ``variant`` is the deprecated name of ``embodiment``.
     """
     if variant is not None:
         import warnings
@@ -295,7 +297,8 @@ def collect_demonstrations(
                     logger.warning("collect: removing %s, left by an earlier collection that was killed", stale)
                     shutil.rmtree(stale, ignore_errors=True)
             result = _collect(repo_id, root, episodes, preset, embodiment, image_size, seed, cameras, reference,
-                              max_episode_steps, max_attempts, progress, task, execution_noise, stop, lighting)
+                              max_episode_steps, max_attempts, progress, task, execution_noise, stop, lighting,
+                              randomize_background)
     except BaseException:
         if not root.exists():
             for p in made:  # parent folders this call created, now empty
@@ -321,7 +324,8 @@ def collect_demonstrations(
 
 
 def _collect(repo_id, root, episodes, preset, embodiment, image_size, seed, cameras, reference, max_episode_steps,
-             max_attempts, progress, task, execution_noise, stop: _StopRequests, lighting: str = "world") -> CollectionResult:
+             max_attempts, progress, task, execution_noise, stop: _StopRequests, lighting: str = "world",
+             randomize_background: bool = False) -> CollectionResult:
     from tqdm import tqdm
 
     from ..envs import EquiContactEnv
@@ -340,6 +344,7 @@ def _collect(repo_id, root, episodes, preset, embodiment, image_size, seed, came
         render_mode=None,
         task=task,
         lighting=lighting,
+        randomize_background=bool(randomize_background),
     )
     expert = env.task_impl.make_expert(env, seed=seed)
     columns = tuple(name for name, *_ in env.task_impl.action_columns)

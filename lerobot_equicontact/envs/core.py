@@ -52,6 +52,8 @@ GAIN_HIGH_LINEAR = 1.0e4
 #: Success: the task's condition held this long (consecutive env steps).
 SUCCESS_HOLD_S = 0.2
 START_PENETRATION_TOL = 2e-4  # m; a reset whose robot/tool penetrates the board deeper than this raises
+#: the stream of the background generator (``randomize_background``), next to the episode's seed
+BACKGROUND_STREAM = 0xB6
 BASE_RESET_OPTIONS = frozenset({"preset", "platform_pose", "start_pose"})
 
 
@@ -99,6 +101,7 @@ class EquiContactEnv(gym.Env):
         clearance: float = 0.001,
         distractors: bool = False,
         lighting: str = "world",
+        randomize_background: bool = False,
         max_episode_steps: int = 300,
         render_mode: str | None = "rgb_array",
         render_size: int = 256,
@@ -154,6 +157,10 @@ class EquiContactEnv(gym.Env):
             raise UserError(f"wrench_bias: expected 6 finite numbers [f (N); m (N m)], got {wrench_bias!r}.")
         self.wrench_noise_std = v.check_number(wrench_noise_std, "wrench_noise_std", unit="N, N m")
         self.clip_actions = bool(clip_actions)
+        if not isinstance(randomize_background, bool):
+            raise UserError(f"randomize_background: expected True or False, got {randomize_background!r}.")
+        self.randomize_background = randomize_background
+        self._background_rng = np.random.default_rng(BACKGROUND_STREAM)
         self.safety_force_limit = safety_force_limit
 
         task_cls = get_task_class(task)
@@ -189,6 +196,7 @@ class EquiContactEnv(gym.Env):
             half = {int(G.mjGEOM_BOX): size[2], int(G.mjGEOM_SPHERE): size[0], int(G.mjGEOM_CYLINDER): size[1],
                     int(G.mjGEOM_CAPSULE): size[0] + size[1]}[t]
             self._distractor_half_height.append(float(half))
+        self._table_geom = int(self.model.geom("table").id)
         self._cameras = Cameras(mujoco, self.model)
         self._grasp_cache: np.ndarray | None = None
 
@@ -362,7 +370,24 @@ class EquiContactEnv(gym.Env):
 
         self._reference_errors, self._object_errors = [], []
         self._estimate_reference()
+        if self.randomize_background:
+            self._draw_background(seed)
         return self._get_obs(), self._info(None)
+
+    def _draw_background(self, seed: int | None) -> None:
+        """The table's colour (what the wrist cameras see around the board): uniform in RGB [0, 1]^3,
+        scaled by a brightness uniform in [0, 1] (so dark tables, like the black beyond an upside-down
+        board, are as common as light ones).
+
+        Drawn from a generator of its own, seeded by the episode's seed, so that the episode's task
+        instance (start pose, task state, noise) is that of the same seed without the randomization.
+        Used for demonstrations (``collect --randomize-background``): a policy trained on one table
+        colour keys on it, and off the training pose the cameras see other things there (the dark
+        background beyond a vertical or upside-down board; docs/env.md "Lighting and background")."""
+        if seed is not None:
+            self._background_rng = np.random.default_rng([int(seed), BACKGROUND_STREAM])
+        rgb = self._background_rng.uniform(0.0, 1.0, 3) * self._background_rng.uniform(0.0, 1.0)
+        self.model.geom_rgba[self._table_geom, :3] = rgb
 
     def _estimate_reference(self) -> None:
         """Ask the provider for the task's reference frame (at reset, and again when a chained
