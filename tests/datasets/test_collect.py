@@ -92,3 +92,31 @@ def test_failed_expert_episodes_are_not_kept_and_nothing_is_left(tmp_path):
                                max_episode_steps=3, max_attempts=2, progress=False)
     assert info.value.kept == 0 and info.value.root is None
     assert list(tmp_path.iterdir()) == []  # no dataset, no temporary folder, no lock file
+
+
+def test_lighting_and_background_flags_reach_the_collecting_env(tmp_path, monkeypatch):
+    """``--lighting wrist --randomize-background`` build the env of the collection with them (the
+    env's own tests, tests/envs/test_lighting.py and test_background.py, check what they do); nothing
+    is written when the collection stops before its first episode."""
+    import lerobot_equicontact.envs as envs
+    from lerobot_equicontact.cli.main import main
+
+    seen = {}
+
+    class Built(Exception):
+        pass
+
+    def fake_env(**kwargs):
+        seen.update(kwargs)
+        raise Built
+
+    monkeypatch.setattr(envs, "EquiContactEnv", fake_env)
+    root = tmp_path / "wipe_world"
+    base = ["collect", "--task", "wipe", "--output-repo-id", "local/w", "--root", str(root), "--episodes", "1",
+            "--embodiment", "floating", "--image-size", "32"]
+    for flags, lighting, background in (([], "world", False), (["--lighting", "wrist", "--randomize-background"], "wrist", True)):
+        seen.clear()
+        with pytest.raises(Built):
+            main([*base, *flags])
+        assert (seen["task"], seen["lighting"], seen["randomize_background"]) == ("wipe", lighting, background)
+        assert not root.exists()
