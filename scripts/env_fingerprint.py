@@ -33,6 +33,8 @@ CASES = [
     ("arm-insert-gac-flat-ood", dict(embodiment="arm", preset="flat_ood"), 6, 150),
     ("floating-pick", dict(embodiment="floating", preset="flat_in_dist", task="pick"), 7, 200),
     ("arm-pick-tilted", dict(embodiment="arm", preset="tilted_30", task="pick"), 8, 120),
+    ("floating-screw-tilted", dict(embodiment="floating", preset="tilted_30", task="screw"), 9, 200),
+    ("floating-wipe-x90-wrist-light", dict(embodiment="floating", preset="x90", task="wipe", lighting="wrist"), 10, 150),
 ]
 
 
@@ -48,8 +50,12 @@ def run_case(kwargs: dict, seed: int, steps: int) -> list[str]:
     env = gym.make(GYM_ID, disable_env_checker=True, image_size=32, cameras=("wrist_left", "wrist_right"),
                    max_episode_steps=steps, **kwargs).unwrapped
     obs, info = env.reset(seed=seed)
-    expert = (ScriptedPickExpert if kwargs.get("task") == "pick" else ScriptedExpert)(env)
-    expert.reset()
+    if kwargs.get("task") in ("screw", "wipe"):  # the task's own expert, as collect builds it
+        expert = env.task_impl.make_expert(env, seed=seed)
+        expert.reset(seed=seed)
+    else:
+        expert = (ScriptedPickExpert if kwargs.get("task") == "pick" else ScriptedExpert)(env)
+        expert.reset()
     out = []
 
     def digest(obs, *extra) -> str:
