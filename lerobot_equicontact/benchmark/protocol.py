@@ -70,10 +70,10 @@ SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist"}
 #: Wiping on the CPU budget (issue #15, docs/results.md "Wiping: reactive temporal ensembling"): the
 #: newest chunk predictions weighted most (w_i = exp(0.1 i), i = 0 the oldest). With 0.01 the executed
 #: action averages predictions made up to one chunk (1 s) ago, made before the ink ahead was in view,
-#: and the pad cuts the line's bend and stops short of its ends. Under the light that moves with the
-#: cameras (docs/results.md "Wiping under the wrist light"), as for screwing: under the overhead light x135,
-#: its board turned away from that light, got 13/20 where the other poses got 18-19.
-WIPE_CPU_RECIPE = {"temporal_ensemble_coeff": -0.1, "lighting": "wrist", "randomize_background": True}
+#: and the pad cuts the line's bend and stops short of its ends. Under the world light: the wrist light
+#: and demonstrations with a random table colour moved x135 from 13 to 16 but x90 from 18 to 14 (one
+#: training each; docs/results.md "Wiping under the wrist light and with a random table colour").
+WIPE_CPU_RECIPE = {"temporal_ensemble_coeff": -0.1}
 CPU_TASK_RECIPES = {"screw": SCREW_CPU_RECIPE, "wipe": WIPE_CPU_RECIPE}
 
 
