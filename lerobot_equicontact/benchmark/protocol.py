@@ -58,8 +58,10 @@ class Budget:
 
 #: What a budget's ``task_recipes`` may change (``temporal_ensemble_coeff``: the evaluation's, as
 #: ``lerobot-eval --policy.temporal_ensemble_coeff``; training does not use it; ``randomize_background``:
-#: the demonstrations', ``collect --randomize-background``; the evaluations keep the fixed table).
-TASK_RECIPE_KEYS = ("episodes", "train_steps", "lighting", "temporal_ensemble_coeff", "randomize_background")
+#: the demonstrations', ``collect --randomize-background``; the evaluations keep the fixed table;
+#: ``platform_surface``: the scene's, for demonstrations and evaluations alike).
+TASK_RECIPE_KEYS = ("episodes", "train_steps", "lighting", "temporal_ensemble_coeff", "randomize_background",
+                    "platform_surface")
 #: ACT's temporal-ensembling coefficient (the paper's and ACT's 0.01: nearly uniform weights, the
 #: oldest slightly favoured), saved with every benchmark checkpoint.
 TEMPORAL_ENSEMBLE_COEFF = 0.01
@@ -73,7 +75,7 @@ SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist"}
 #: and the pad cuts the line's bend and stops short of its ends. Under the world light: the wrist light
 #: and demonstrations with a random table colour moved x135 from 13 to 16 but x90 from 18 to 14 (one
 #: training each; docs/results.md "Wiping under the wrist light and with a random table colour").
-WIPE_CPU_RECIPE = {"temporal_ensemble_coeff": -0.1}
+WIPE_CPU_RECIPE = {"temporal_ensemble_coeff": -0.1, "lighting": "wrist", "platform_surface": True}
 CPU_TASK_RECIPES = {"screw": SCREW_CPU_RECIPE, "wipe": WIPE_CPU_RECIPE}
 
 

@@ -202,7 +202,8 @@ def _task_recipe_lines(plan: Any) -> list[str]:
     """A protocol line per task of the rows whose recipe differs from the above (``Budget.task_recipes``)."""
     names = {"episodes": "demonstrations", "train_steps": "training steps", "lighting": "lighting",
              "temporal_ensemble_coeff": "evaluation temporal-ensembling coefficient",
-             "randomize_background": "demonstrations with a random table colour per episode"}
+             "randomize_background": "demonstrations with a random table colour per episode",
+             "platform_surface": "a plate around the board that moves with it (demonstrations and evaluations)"}
     lines = []
     for task in sorted({METHODS[r.method].task for r in plan.rows}):
         changes = getattr(plan, "task_recipes", {}).get(task)

@@ -64,10 +64,11 @@ class Plan:
     commands: list[list[str]] = field(default_factory=list)  # argv of every stage; the report prints them portably
 
     def recipe(self, task: str) -> dict:
-        """``{"episodes", "train_steps", "lighting", "temporal_ensemble_coeff", "randomize_background"}`` of
-        the methods trained on ``task``'s demonstrations."""
+        """``{"episodes", "train_steps", "lighting", "temporal_ensemble_coeff", "randomize_background",
+        "platform_surface"}`` of the methods trained on ``task``'s demonstrations."""
         base = {"episodes": self.episodes, "train_steps": self.train_steps, "lighting": self.budget.lighting,
-                "temporal_ensemble_coeff": TEMPORAL_ENSEMBLE_COEFF, "randomize_background": False}
+                "temporal_ensemble_coeff": TEMPORAL_ENSEMBLE_COEFF, "randomize_background": False,
+                "platform_surface": False}
         return {**base, **self.task_recipes.get(task, {})}
 
 
@@ -155,7 +156,8 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
             cmd_note = f"in-process rollouts ({plan.force_episodes} per method, seeds {plan.eval_seed}..)"
             print(f"\nForce profiles: {cmd_note}", flush=True)
             profiles = force_profiles(
-                {k: (name, ckpts[m], {"lighting": plan.recipe(METHODS[m].task)["lighting"], **env_overrides},
+                {k: (name, ckpts[m], {"lighting": plan.recipe(METHODS[m].task)["lighting"],
+                                      "platform_surface": plan.recipe(METHODS[m].task)["platform_surface"], **env_overrides},
                      {"temporal_ensemble_coeff": plan.recipe(METHODS[m].task)["temporal_ensemble_coeff"]})
                  for k, (name, m, env_overrides) in wanted.items()},
                 n_episodes=plan.force_episodes, first_seed=plan.eval_seed, device=plan.device,
@@ -236,7 +238,8 @@ def collect(plan: Plan, task: str = "insert") -> Path:
            "--episodes", str(r["episodes"]), "--preset", "flat_in_dist", "--embodiment", plan.budget.embodiment,
            "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed),
            *(["--lighting", r["lighting"]] if r["lighting"] != "world" else []),
-           *(["--randomize-background"] if r["randomize_background"] else [])]
+           *(["--randomize-background"] if r["randomize_background"] else []),
+           *(["--platform-surface"] if r["platform_surface"] else [])]
     plan.commands.append(cmd)
     if not has_episodes(world, r["episodes"]):  # absent, or kept short by a stopped collect
         shutil.rmtree(world, ignore_errors=True)
@@ -379,6 +382,8 @@ def env_kwargs(plan: Plan, task: str = "insert") -> dict:
     lighting = plan.recipe(task)["lighting"]
     if lighting != "world":
         kw["lighting"] = lighting
+    if plan.recipe(task)["platform_surface"]:
+        kw["platform_surface"] = True
     return kw
 
 

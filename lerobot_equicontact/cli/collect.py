@@ -47,7 +47,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(evaluate with the same --env.lighting)")
     p.add_argument("--randomize-background", action="store_true",
                    help="a random table colour per episode, so that the policy does not key on the background "
-                        "around the board (evaluate without it; docs/env.md 'Lighting and background')")
+                        "around the board (evaluate without it; docs/env.md 'Background')")
+    p.add_argument("--platform-surface", action="store_true",
+                   help="a plate around the board that moves with the platform (evaluate with the same "
+                        "--env.platform_surface=true; docs/env.md 'Background')")
     p.add_argument("--max-episode-steps", type=int, default=300)
     p.add_argument("--max-attempts", type=int, default=None, help="give up after this many attempts (default 2N+5)")
     p.add_argument("--push-to-hub", action="store_true")
@@ -94,6 +97,7 @@ def _collect(args: argparse.Namespace, collect_demonstrations):
         max_attempts=args.max_attempts,
         lighting=args.lighting,
         randomize_background=args.randomize_background,
+        platform_surface=args.platform_surface,
         **({} if args.execution_noise is None else
            {"execution_noise": (args.execution_noise[0] / 1000.0, args.execution_noise[1])}),
         push_to_hub=args.push_to_hub,

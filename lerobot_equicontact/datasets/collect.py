@@ -257,6 +257,7 @@ def collect_demonstrations(
     variant: str | None = None,
     lighting: str = "world",
     randomize_background: bool = False,
+    platform_surface: bool = False,
 ) -> CollectionResult:
     """Record ``episodes`` successful expert demonstrations into the new dataset ``root``.
 
@@ -269,7 +270,8 @@ def collect_demonstrations(
     the action gets the gripper command as a 16th column named ``gripper.cmd`` and the episodes' task
     strings come from the paper's picking prompts. ``lighting``: the env's (``envs.scene.LIGHTINGS``; evaluate
     with the same ``--env.lighting``). ``randomize_background``: a random table colour per episode (the env's;
-evaluate without it). ``variant`` is the deprecated name of ``embodiment``.
+evaluate without it); ``platform_surface``: a plate around the board that moves with it (the env's;
+evaluate with the same ``--env.platform_surface``). ``variant`` is the deprecated name of ``embodiment``.
     """
     if variant is not None:
         import warnings
@@ -298,7 +300,7 @@ evaluate without it). ``variant`` is the deprecated name of ``embodiment``.
                     shutil.rmtree(stale, ignore_errors=True)
             result = _collect(repo_id, root, episodes, preset, embodiment, image_size, seed, cameras, reference,
                               max_episode_steps, max_attempts, progress, task, execution_noise, stop, lighting,
-                              randomize_background)
+                              randomize_background, platform_surface)
     except BaseException:
         if not root.exists():
             for p in made:  # parent folders this call created, now empty
@@ -325,7 +327,7 @@ evaluate without it). ``variant`` is the deprecated name of ``embodiment``.
 
 def _collect(repo_id, root, episodes, preset, embodiment, image_size, seed, cameras, reference, max_episode_steps,
              max_attempts, progress, task, execution_noise, stop: _StopRequests, lighting: str = "world",
-             randomize_background: bool = False) -> CollectionResult:
+             randomize_background: bool = False, platform_surface: bool = False) -> CollectionResult:
     from tqdm import tqdm
 
     from ..envs import EquiContactEnv
@@ -345,6 +347,7 @@ def _collect(repo_id, root, episodes, preset, embodiment, image_size, seed, came
         task=task,
         lighting=lighting,
         randomize_background=bool(randomize_background),
+        platform_surface=bool(platform_surface),
     )
     expert = env.task_impl.make_expert(env, seed=seed)
     columns = tuple(name for name, *_ in env.task_impl.action_columns)

@@ -71,6 +71,8 @@ class EquiContactEnvConfig(EnvConfig):
     lighting: str = "world"
     #: a random table colour per episode (demonstrations: ``collect --randomize-background``)
     randomize_background: bool = False
+    #: a plate around the board that moves with the platform (envs.scene.platform_surface_body)
+    platform_surface: bool = False
     clearance: float = 0.001
     distractors: bool = False
     render_mode: str = "rgb_array"
@@ -158,7 +160,7 @@ class EquiContactEnvConfig(EnvConfig):
                        unit="m (total: hole width - peg width)")
         v.check_choice(self.render_mode, "--env.render_mode", v.RENDER_MODES)
         v.check_number(self.wrench_noise_std, "--env.wrench_noise_std", unit="N, N m")
-        for name in ("distractors", "randomize_background", "clip_actions", "disable_env_checker"):
+        for name in ("distractors", "randomize_background", "platform_surface", "clip_actions", "disable_env_checker"):
             if not isinstance(getattr(self, name), bool):
                 raise UserError(f"--env.{name}: expected true or false, got {getattr(self, name)!r}.")
 

@@ -102,6 +102,7 @@ class EquiContactEnv(gym.Env):
         distractors: bool = False,
         lighting: str = "world",
         randomize_background: bool = False,
+        platform_surface: bool = False,
         max_episode_steps: int = 300,
         render_mode: str | None = "rgb_array",
         render_size: int = 256,
@@ -160,6 +161,8 @@ class EquiContactEnv(gym.Env):
         if not isinstance(randomize_background, bool):
             raise UserError(f"randomize_background: expected True or False, got {randomize_background!r}.")
         self.randomize_background = randomize_background
+        if not isinstance(platform_surface, bool):
+            raise UserError(f"platform_surface: expected True or False, got {platform_surface!r}.")
         self._background_rng = np.random.default_rng(BACKGROUND_STREAM)
         self.safety_force_limit = safety_force_limit
 
@@ -168,7 +171,7 @@ class EquiContactEnv(gym.Env):
         self.task_description = task_cls.prompts()[0]
         self.scene = sc.SceneSpec(embodiment=embodiment, peg_shape=peg_shape, clearance=self.clearance,
                                   distractors=bool(distractors), offscreen_size=max(640, self.render_size, self.image_size),
-                                  lighting=lighting)
+                                  lighting=lighting, platform_surface=platform_surface)
         self.model = sc.build_model(self.scene, parts=task_cls.add_to_scene)
         self.data = mujoco.MjData(self.model)
         self._scratch = mujoco.MjData(self.model)

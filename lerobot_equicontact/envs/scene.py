@@ -91,6 +91,7 @@ class SceneSpec:
     n_distractors: int = 6
     offscreen_size: int = 640
     lighting: str = "world"  # "world" | "wrist" (LIGHTINGS)
+    platform_surface: bool = False  # a plate around the board that moves with it (platform_surface_body)
 
 
 #: ``SceneSpec.lighting``: ``"world"``, a world-fixed light above the table plus MuJoCo's headlight
@@ -101,6 +102,11 @@ class SceneSpec:
 LIGHTINGS = ("world", "wrist")
 WRIST_HEADLIGHT_AMBIENT = 0.45
 WRIST_HEADLIGHT_DIFFUSE = 0.55
+
+#: ``SceneSpec.platform_surface``: a plate around the board, out to this half-size (m), its top face
+#: half the board's thickness below the board's top, in this colour; visual only.
+PLATFORM_SURFACE_HALF = 0.3
+PLATFORM_SURFACE_RGBA = (0.35, 0.37, 0.4, 1.0)
 
 #: a task's scene additions: called by :func:`build_spec` with the spec and the SceneSpec
 ScenePart = Callable[["mujoco.MjSpec", SceneSpec], None]
@@ -239,6 +245,22 @@ def platform_body(spec: mujoco.MjSpec, scene: SceneSpec) -> mujoco.MjsBody:
     else:
         round_hole_geoms(spec, body, scene.clearance)
     tape_geoms(spec, body)
+    return body
+
+
+def platform_surface_body(spec: mujoco.MjSpec, platform: mujoco.MjsBody) -> mujoco.MjsBody:
+    """A visual plate around the board, ``BOARD_HALF < max(|x|, |y|) <= PLATFORM_SURFACE_HALF``, on
+    the child body ``platform_surface`` of the platform. It moves with the task, like the surface a
+    real platform has around its task board (the paper's "flat surface surrounding the hole on the
+    platform"), so the wrist cameras see the same thing around the board on every pose. Being its
+    own body, it stays out of the board's segmented point cloud."""
+    body = platform.add_body(name="platform_surface")
+    inner, outer = BOARD_HALF, PLATFORM_SURFACE_HALF
+    c, w = (outer + inner) / 2, (outer - inner) / 2
+    z, hz = 0.75 * BOARD_THICKNESS, 0.25 * BOARD_THICKNESS
+    for x, y, sx, sy in ((c, 0, w, outer), (-c, 0, w, outer), (0, c, inner, w), (0, -c, inner, w)):
+        body.add_geom(_class(spec, "visual"), type=_gtype("box"), pos=_w(x, y, z), size=_w(sx, sy, hz),
+                      rgba=list(PLATFORM_SURFACE_RGBA))
     return body
 
 
@@ -425,7 +447,9 @@ def _base_spec(scene: SceneSpec) -> mujoco.MjSpec:
         spec.worldbody.add_camera(name=name, pos=pos, mode=target, targetbody="platform", fovy=45)
     flange = panda_bodies(spec) if scene.embodiment == "arm" else floating_body(spec)
     tool_body(spec, flange)
-    platform_body(spec, scene)
+    platform = platform_body(spec, scene)
+    if scene.platform_surface:
+        platform_surface_body(spec, platform)
     for name, kind in (("ft_force", mujoco.mjtSensor.mjSENS_FORCE), ("ft_torque", mujoco.mjtSensor.mjSENS_TORQUE)):
         spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="ft_site")
     if scene.embodiment == "arm":

@@ -56,20 +56,23 @@ def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_
         for task, recipe in budget.task_recipes.items():
             assert task in protocol.TASK_DATA and recipe and set(recipe) <= set(protocol.TASK_RECIPE_KEYS)
     assert BUDGETS["small"].task_recipes["screw"] == {"episodes": 100, "train_steps": 3000, "lighting": "wrist"}
-    assert BUDGETS["small"].task_recipes["wipe"] == {"temporal_ensemble_coeff": -0.1}
+    assert BUDGETS["small"].task_recipes["wipe"] == {"temporal_ensemble_coeff": -0.1, "lighting": "wrist",
+                                                     "platform_surface": True}
     b = dataclasses.replace(BUDGETS["small"], task_recipes={"screw": {"episodes": 7, "train_steps": 9, "lighting": "wrist"},
                                                             "wipe": {"temporal_ensemble_coeff": -0.2,
-                                                                     "randomize_background": True}})
+                                                                     "randomize_background": True,
+                                                                     "platform_surface": True}})
     assert runner.task_recipes(b, episodes=None, train_steps=None, lighting=None) == b.task_recipes
     assert runner.task_recipes(b, episodes=5, train_steps=None, lighting="world") == {
-        "screw": {"train_steps": 9}, "wipe": {"temporal_ensemble_coeff": -0.2, "randomize_background": True}}
+        "screw": {"train_steps": 9},
+        "wipe": {"temporal_ensemble_coeff": -0.2, "randomize_background": True, "platform_surface": True}}
     plan = runner.Plan(out=tmp_path, budget_name="small", budget=b, episodes=30, train_steps=1000, batch_size=8,
                        eval_episodes=20, force_episodes=0, rows=[], device="cpu", seed=0, eval_seed=1000,
                        log=tmp_path / "logs", task_recipes=runner.task_recipes(b))
-    off = {"randomize_background": False}
+    off = {"randomize_background": False, "platform_surface": False}
     assert plan.recipe("screw") == {"episodes": 7, "train_steps": 9, "lighting": "wrist", "temporal_ensemble_coeff": 0.01, **off}
     assert plan.recipe("wipe") == {"episodes": 30, "train_steps": 1000, "lighting": "world", "temporal_ensemble_coeff": -0.2,
-                                   "randomize_background": True}
+                                   "randomize_background": True, "platform_surface": True}
     assert plan.recipe("insert") == {"episodes": 30, "train_steps": 1000, "lighting": "world", "temporal_ensemble_coeff": 0.01, **off}
     for key, steps in (("equicontact_screw", 9), ("compact_screw", 9), ("equicontact_wipe", 1000), ("equicontact", 1000)):
         cmd = runner.train_cmd(plan, METHODS[key], tmp_path, tmp_path / key)
@@ -82,6 +85,7 @@ def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_
             assert ("--policy.temporal_ensemble_coeff=-0.2" in cmd) == (row.key == "equicontact_wipe"), row.id
             assert "--policy.temporal_ensemble_coeff=0.01" not in cmd, row.id
             assert not any("background" in a for a in cmd), row.id  # evaluations keep the fixed table
+            assert ("--env.platform_surface=true" in cmd) == (row.key == "equicontact_wipe"), row.id  # part of the scene
     (tmp_path / "data").mkdir()
     calls = []
     monkeypatch.setattr(runner, "stage", lambda plan, name, cmd, fn=None: calls.append(cmd))
@@ -91,6 +95,7 @@ def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_
     assert screw[screw.index("--episodes") + 1] == "7" and screw[screw.index("--lighting") + 1] == "wrist"
     assert wipe[wipe.index("--episodes") + 1] == "30" and "--lighting" not in wipe
     assert "--randomize-background" in wipe and "--randomize-background" not in screw
+    assert "--platform-surface" in wipe and "--platform-surface" not in screw
 
 
 def test_select_rows_keeps_the_order_asked_and_refuses_unknown_ids():

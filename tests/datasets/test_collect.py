@@ -95,7 +95,7 @@ def test_failed_expert_episodes_are_not_kept_and_nothing_is_left(tmp_path):
 
 
 def test_lighting_and_background_flags_reach_the_collecting_env(tmp_path, monkeypatch):
-    """``--lighting wrist --randomize-background`` build the env of the collection with them (the
+    """``--lighting wrist --randomize-background --platform-surface`` build the env of the collection with them (the
     env's own tests, tests/envs/test_lighting.py and test_background.py, check what they do); nothing
     is written when the collection stops before its first episode."""
     import lerobot_equicontact.envs as envs
@@ -114,9 +114,11 @@ def test_lighting_and_background_flags_reach_the_collecting_env(tmp_path, monkey
     root = tmp_path / "wipe_world"
     base = ["collect", "--task", "wipe", "--output-repo-id", "local/w", "--root", str(root), "--episodes", "1",
             "--embodiment", "floating", "--image-size", "32"]
-    for flags, lighting, background in (([], "world", False), (["--lighting", "wrist", "--randomize-background"], "wrist", True)):
+    for flags, lighting, background in (([], "world", False),
+                                        (["--lighting", "wrist", "--randomize-background", "--platform-surface"], "wrist", True)):
         seen.clear()
         with pytest.raises(Built):
             main([*base, *flags])
-        assert (seen["task"], seen["lighting"], seen["randomize_background"]) == ("wipe", lighting, background)
+        assert (seen["task"], seen["lighting"], seen["randomize_background"], seen["platform_surface"]) == (
+            "wipe", lighting, background, background)
         assert not root.exists()

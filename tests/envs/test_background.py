@@ -1,7 +1,8 @@
 """``randomize_background``: a random table colour per episode, from a generator of its own seeded by
 the episode's seed, so the task instance (start pose, task state, every observation but the pixels)
 is that of the same seed without it; the same seed gives the same colour; the images differ only
-where the table is seen; bad values are one clear error."""
+where the table is seen. ``platform_surface``: with the wrist light, the wrist images of the same
+task-relative start are the same on every platform pose. Bad values are one clear error."""
 
 import os
 
@@ -51,6 +52,30 @@ def test_the_table_colour_is_drawn_per_episode_and_leaves_the_task_instance_alon
         fixed.close()
 
 
+def test_the_platform_surface_makes_the_wrist_images_the_same_on_every_pose():
+    from lerobot_equicontact.envs import EquiContactEnv
+
+    diffs = {}
+    for surface in (False, True):
+        env = EquiContactEnv(embodiment="floating", task="wipe", image_size=32, lighting="wrist",
+                             platform_surface=surface, render_mode=None)
+        try:
+            assert ("platform_surface" in [env.model.body(i).name for i in range(env.model.nbody)]) == surface
+            imgs = {}
+            for preset in ("flat_ood", "x90", "x135"):
+                obs, _ = env.reset(seed=1000, options={"preset": preset})
+                imgs[preset] = np.stack([v.astype(float) for v in obs["pixels"].values()])
+            diffs[surface] = max(np.abs(imgs[p] - imgs["flat_ood"]).mean() for p in ("x90", "x135"))
+            # the board's segmented point cloud (the reference providers' input) leaves the plate out
+            points, _ = env.point_cloud()
+            local = (points - env.platform_pose[:3, 3]) @ env.platform_pose[:3, :3]
+            assert np.abs(local[:, :2]).max() < 0.1, np.abs(local[:, :2]).max()
+        finally:
+            env.close()
+    # measured at 64x64 (perf/wrist_image_equivariance.py --task wipe --tool-light): 33-37 -> 0.0 of 255
+    assert diffs[False] > 10 and diffs[True] < 1, diffs
+
+
 def test_bad_randomize_background_is_one_clear_error():
     from lerobot_equicontact.envs import EquiContactEnv
     from lerobot_equicontact.envs.configs import EquiContactEnvConfig
@@ -61,3 +86,8 @@ def test_bad_randomize_background_is_one_clear_error():
     with pytest.raises(UserError, match="--env.randomize_background: expected true or false"):
         EquiContactEnvConfig(randomize_background="yes")
     assert EquiContactEnvConfig(randomize_background=True).gym_kwargs["randomize_background"] is True
+    with pytest.raises(UserError, match="platform_surface: expected True or False, got 1"):
+        EquiContactEnv(cameras=(), platform_surface=1)
+    with pytest.raises(UserError, match="--env.platform_surface: expected true or false"):
+        EquiContactEnvConfig(platform_surface="no")
+    assert EquiContactEnvConfig(platform_surface=True).gym_kwargs["platform_surface"] is True
