@@ -30,9 +30,12 @@ def main() -> None:
     ap.add_argument("--tool-light", action="store_true",
                     help="the env's lighting='wrist' (docs/env.md 'Lighting'): the world-fixed light off, the light "
                          "at each rendering camera, i.e. moving with the wrist cameras")
+    ap.add_argument("--platform-surface", action="store_true",
+                    help="the env's platform_surface=True (docs/env.md 'Background'): a plate around the board "
+                         "that moves with the platform")
     args = ap.parse_args()
     env = EquiContactEnv(embodiment=args.embodiment, task=args.task, image_size=args.image_size,
-                         lighting="wrist" if args.tool_light else "world")
+                         lighting="wrist" if args.tool_light else "world", platform_surface=args.platform_surface)
     diff = {p: [] for p in PRESETS}
     mean = {p: [] for p in PRESETS}
     for seed in args.seeds:
@@ -45,7 +48,7 @@ def main() -> None:
             mean[p].append(imgs[p].mean())
     env.close()
     print(f"task={args.task} embodiment={args.embodiment} {args.image_size}x{args.image_size} seeds {args.seeds}"
-          + (" tool light" if args.tool_light else ""))
+          + (" tool light" if args.tool_light else "") + (" platform surface" if args.platform_surface else ""))
     print("| preset | mean abs pixel difference to flat_ood (0-255) | mean intensity |\n|---|---:|---:|")
     for p in PRESETS:
         print(f"| {p} | {np.mean(diff[p]):.1f} | {np.mean(mean[p]):.1f} |")
