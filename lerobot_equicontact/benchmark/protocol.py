@@ -69,12 +69,12 @@ TEMPORAL_ENSEMBLE_COEFF = 0.01
 #: wrist cameras"): 100 demonstrations and 3000 steps (30 x 1000 left the search unlearned: 15/16/14
 #: on flat OOD, tilted 30, y45) under the light that moves with the cameras (x135: 17/20 instead of 11/20).
 SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist"}
-#: Wiping on the CPU budget (issue #15, docs/results.md "Wiping: reactive temporal ensembling"): the
-#: newest chunk predictions weighted most (w_i = exp(0.1 i), i = 0 the oldest). With 0.01 the executed
-#: action averages predictions made up to one chunk (1 s) ago, made before the ink ahead was in view,
-#: and the pad cuts the line's bend and stops short of its ends. Under the world light: the wrist light
-#: and demonstrations with a random table colour moved x135 from 13 to 16 but x90 from 18 to 14 (one
-#: training each; docs/results.md "Wiping under the wrist light and with a random table colour").
+#: Wiping on the CPU budget (issue #15, docs/results.md "Wiping with a platform surface under the wrist
+#: light"): evaluated with the newest chunk predictions weighted most (w_i = exp(0.1 i), i = 0 the
+#: oldest; with 0.01 the executed action averages predictions made up to 1 s ago, before the ink ahead
+#: was in view), under the light that moves with the wrist cameras and with a plate around the board
+#: that moves with the platform, so the wrist cameras see the same scene on every pose: 20/20 on all
+#: five unseen poses, where the world light and the bare board left x90 or x135 at 13-14.
 WIPE_CPU_RECIPE = {"temporal_ensemble_coeff": -0.1, "lighting": "wrist", "platform_surface": True}
 CPU_TASK_RECIPES = {"screw": SCREW_CPU_RECIPE, "wipe": WIPE_CPU_RECIPE}
 
