@@ -386,7 +386,7 @@ class EquiContactEnv(gym.Env):
         instance (start pose, task state, noise) is that of the same seed without the randomization.
         Used for demonstrations (``collect --randomize-background``): a policy trained on one table
         colour keys on it, and off the training pose the cameras see other things there (the dark
-        background beyond a vertical or upside-down board; docs/env.md "Lighting and background")."""
+        background beyond a vertical or upside-down board; docs/env.md "Background")."""
         if seed is not None:
             self._background_rng = np.random.default_rng([int(seed), BACKGROUND_STREAM])
         rgb = self._background_rng.uniform(0.0, 1.0, 3) * self._background_rng.uniform(0.0, 1.0)

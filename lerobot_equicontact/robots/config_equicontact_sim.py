@@ -24,6 +24,9 @@ class EquiContactSimConfig(RobotConfig):
     camera_names: list[str] = field(default_factory=lambda: list(WRIST_CAMERAS))
     preset: str = "flat_in_dist"
     reference: str = "ground_truth"  # or "noisy"
+    # The scene, as `collect --lighting` / `--platform-surface` (evaluate with the same --env.* settings):
+    lighting: str = "world"  # "world" or "wrist" (the light moves with the wrist cameras)
+    platform_surface: bool = False  # a plate around the board that moves with the platform
     # Scene k (k = 0, 1, ...) is reset with seed + k, so a recording session is reproducible.
     seed: int = 0
     # Sim steps per scene before the env stops accepting actions (long: record's episode_time_s rules).
@@ -45,6 +48,11 @@ class EquiContactSimConfig(RobotConfig):
             self.embodiment, self.variant = self.variant, None
         check_choice(self.embodiment, "--robot.embodiment", EMBODIMENTS)
         check_task_name(self.task, "--robot.task")
+        from ..envs.scene import LIGHTINGS
+
+        check_choice(self.lighting, "--robot.lighting", LIGHTINGS)
+        if not isinstance(self.platform_surface, bool):
+            raise ValueError(f"--robot.platform_surface: expected true or false, got {self.platform_surface!r}.")
         bad = [c for c in self.camera_names if c not in WRIST_CAMERAS + ("external_left", "external_right")]
         if bad:
             raise ValueError(f"camera_names: unknown cameras {bad}; the dataset schema uses {list(WRIST_CAMERAS)}.")

@@ -122,7 +122,8 @@ class EquiContactSim(Robot):
         c = self.config
         self.env = EquiContactEnv(embodiment=c.embodiment, task=c.task, controller=c.controller, image_size=c.image_size,
                                 cameras=tuple(c.camera_names), preset=c.preset, reference=c.reference,
-                                max_episode_steps=c.max_episode_steps, render_mode=None)
+                                max_episode_steps=c.max_episode_steps, render_mode=None, lighting=c.lighting,
+                                platform_surface=c.platform_surface)
         self.reset_scene()
 
     def disconnect(self) -> None:

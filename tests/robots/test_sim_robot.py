@@ -97,6 +97,29 @@ def _env(tmp_path):
 
 
 @pytest.mark.slow
+def test_sim_robot_builds_the_scene_of_collect_lighting_and_platform_surface(tmp_path, monkeypatch):
+    """``--robot.lighting`` / ``--robot.platform_surface`` give the scene that ``collect --lighting``
+    / ``--platform-surface`` record (the wiping benchmark's recipe); bad values fail at parse time."""
+    monkeypatch.setenv("HF_LEROBOT_HOME", str(tmp_path / "home"))
+    from lerobot.robots.utils import make_robot_from_config
+
+    from lerobot_equicontact.robots.config_equicontact_sim import EquiContactSimConfig
+
+    robot = make_robot_from_config(EquiContactSimConfig(embodiment="floating", task="wipe", image_size=32,
+                                                        lighting="wrist", platform_surface=True,
+                                                        calibration_dir=tmp_path / "calib"))
+    robot.connect()
+    try:
+        m = robot.env.model
+        assert not m.light_active.any() and "platform_surface" in [m.body(i).name for i in range(m.nbody)]
+    finally:
+        robot.disconnect()
+    with pytest.raises(ValueError, match="--robot.lighting"):
+        EquiContactSimConfig(lighting="ring")
+    with pytest.raises(ValueError, match="--robot.platform_surface: expected true or false"):
+        EquiContactSimConfig(platform_surface="yes")
+
+
 def test_lerobot_record_cli_on_sim_robot_gives_the_collect_schema(tmp_path):
     if not LEROBOT_RECORD.exists():
         pytest.skip("lerobot-record script not installed next to the interpreter")
