@@ -74,7 +74,8 @@ SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist"}
 #: oldest; with 0.01 the executed action averages predictions made up to 1 s ago, before the ink ahead
 #: was in view), under the light that moves with the wrist cameras and with a plate around the board
 #: that moves with the platform, so the wrist cameras see the same scene on every pose: 20/20 on all
-#: five unseen poses, where the world light and the bare board left x90 or x135 at 13-14.
+#: five unseen poses at seed 0 (15-18 at seeds 1 and 2, the same instances failing on every pose),
+#: where the world light and the bare board left x90 or x135 at 13-14.
 WIPE_CPU_RECIPE = {"temporal_ensemble_coeff": -0.1, "lighting": "wrist", "platform_surface": True}
 CPU_TASK_RECIPES = {"screw": SCREW_CPU_RECIPE, "wipe": WIPE_CPU_RECIPE}
 
