@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Evaluate a wiping checkpoint on several poses with one temporal-ensembling coefficient and one
-# first seed: the benchmark's wiping row command (wrist light, exact reference frames, 20 episodes)
-# with those two changed. Per-row outputs: OUT/<preset>/eval_info.json; the table:
+# first seed: the wiping row command of docs/results.md's 2026-12-23 runs 1-3 (wrist light, no
+# platform surface, exact reference frames, 20 episodes) with those two changed; for a checkpoint
+# trained with the platform surface add --env.platform_surface=true to the command below. Per-row outputs: OUT/<preset>/eval_info.json; the table:
 # python perf/eval_table.py OUT/
 #
 #   perf/wipe_eval_probe.sh outputs/tasks/train/equicontact_wipe/checkpoints/last/pretrained_model \

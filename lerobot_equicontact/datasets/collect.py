@@ -269,9 +269,10 @@ def collect_demonstrations(
     writing it. ``task="pick"``: the pick task with :class:`~lerobot_equicontact.envs.ScriptedPickExpert`;
     the action gets the gripper command as a 16th column named ``gripper.cmd`` and the episodes' task
     strings come from the paper's picking prompts. ``lighting``: the env's (``envs.scene.LIGHTINGS``; evaluate
-    with the same ``--env.lighting``). ``randomize_background``: a random table colour per episode (the env's;
-evaluate without it); ``platform_surface``: a plate around the board that moves with it (the env's;
-evaluate with the same ``--env.platform_surface``). ``variant`` is the deprecated name of ``embodiment``.
+    with the same ``--env.lighting``). ``randomize_background``: a random table colour per episode (the
+    env's; evaluate without it). ``platform_surface``: a plate around the board that moves with it (the
+    env's; evaluate with the same ``--env.platform_surface``). ``variant`` is the deprecated name of
+    ``embodiment``.
     """
     if variant is not None:
         import warnings
