@@ -6,7 +6,8 @@
 # checkpoint is evaluated on every preset. The learning rate is constant (ACT's preset has no
 # scheduler) and the sampler's order does not depend on the step count, so the checkpoint at step N
 # is the policy an N-step training gives. Per-row outputs: OUT/eval/<step>/<preset>/eval_info.json;
-# the table: python perf/eval_table.py OUT/eval/*/
+# the table: python perf/eval_table.py OUT/eval/*/. TRAIN_ARGS adds lerobot-train flags (e.g. the
+# weight average, TRAIN_ARGS=--policy.ema_decay=0.999); a collect or training already in OUT is reused.
 #
 #   perf/wipe_recipe_probe.sh outputs/wipe_100x3000_s0 0 100 3000 1000 flat_ood tilted_30
 set -euo pipefail
@@ -27,7 +28,7 @@ cd "$out"
   --policy.n_decoder_layers=1 --policy.n_vae_encoder_layers=2 --policy.chunk_size=30 --policy.optimizer_lr=0.0003 \
   --policy.optimizer_lr_backbone=3e-05 --policy.n_action_steps=1 --policy.temporal_ensemble_coeff=0.01 \
   --steps="$steps" --batch_size=8 --num_workers=0 --save_freq="$save_freq" --log_freq=100 --seed="$seed" \
-  --output_dir=train/equicontact_wipe --wandb.enable=false > logs/train.log 2>&1
+  --output_dir=train/equicontact_wipe --wandb.enable=false ${TRAIN_ARGS:-} > logs/train.log 2>&1
 for preset in "$@"; do
   for ckpt in train/equicontact_wipe/checkpoints/[0-9]*; do
     step=$((10#$(basename "$ckpt")))

@@ -121,6 +121,11 @@ class GCompactConfig(ACTConfig):
             of the reference frame replaces the given (coarse) one in the GCEV, within a gate of
             5 cm / 25 deg; training batches are untouched. ``lerobot-equicontact attach-localizer``
             adds the step to a checkpoint trained without it (the weights of the policy unchanged).
+        ema_decay: keep an exponential moving average of the trainable weights during training, with
+            this decay and the warm-up ``min(decay, (1 + n) / (10 + n))`` after ``n`` optimizer steps
+            (``policies/gcompact/ema.py``); every checkpoint then saves the **averaged** weights, which
+            ``lerobot-eval`` and deployment load. 0 (default): off, checkpoints hold the trained weights.
+            Resuming (``--resume=true``) continues from the saved, averaged weights with a new average.
         optimizer_fused: train with PyTorch's fused AdamW kernel (optimizer type ``adamw_fused``, the
             same update as ACT's ``adamw``; 6x cheaper optimizer steps on CPU). ``false``: ACT's ``adamw``.
         inference_backend: what runs the network in ``predict_action_chunk`` / ``select_action`` at
@@ -164,6 +169,8 @@ class GCompactConfig(ACTConfig):
     aux_reference_rotation_scale_deg: float = 5.0
     # Wrist-camera refinement of the reference frame at deployment (None: the given frame is used as is).
     wrist_localizer: str | None = None
+    # Exponential moving average of the weights, saved in the checkpoints (0: off).
+    ema_decay: float = 0.0
     # Speed: the optimizer kernel at training, the runtime at inference (both exact up to rounding).
     optimizer_fused: bool = True
     inference_backend: str = "torch"
@@ -268,6 +275,7 @@ class GCompactConfig(ACTConfig):
         finite("aux_reference_weight", 0.0, "weight of the auxiliary reference-pose loss; 0 disables it")
         finite("aux_reference_position_scale", 0.0, "metres per unit of the auxiliary position target", strict=True)
         finite("aux_reference_rotation_scale_deg", 0.0, "degrees per unit of the auxiliary rotation target", strict=True)
+        finite("ema_decay", 0.0, "decay of the weight average; 0 disables it, e.g. 0.999", high=1.0)
         if self.temporal_ensemble_coeff is not None and not math.isfinite(self.temporal_ensemble_coeff):
             raise UserError(
                 f"--policy.temporal_ensemble_coeff must be a finite number (the paper uses 0.01) or null for chunked "

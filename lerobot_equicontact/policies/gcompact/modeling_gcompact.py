@@ -47,6 +47,7 @@ from lerobot.utils.constants import OBS_IMAGES, OBS_STATE
 from lerobot_equicontact.processors.steps import AUX_REFERENCE_TARGET, check_policy_inputs
 
 from .configuration_gcompact import GCompactConfig
+from .ema import WeightAverage
 from .localization import AuxReferenceHead, aux_reference_loss
 from .processor_gcompact import policy_input_shapes
 from .text import TaskTextEmbedder
@@ -176,6 +177,8 @@ class GCompactPolicy(ACTPolicy):
         self._onnx = None  # the ONNX Runtime session of ``inference_backend="onnxruntime"``, built lazily
         self._input_shapes = policy_input_shapes(config)
         self._aux_off_logged = False
+        #: the averaged weights that checkpoints deploy (``ema_decay`` > 0), updated by :meth:`update`
+        self.weight_average = WeightAverage(config.ema_decay) if config.ema_decay > 0 else None
         self.reset()
 
     def reset(self) -> None:
@@ -203,7 +206,15 @@ class GCompactPolicy(ACTPolicy):
     def _save_pretrained(self, save_directory, state_dict=None) -> None:
         if self.inference_optimized:
             raise RuntimeError("This policy went through optimize_for_inference(): save the original checkpoint instead.")
+        if state_dict is None and self.weight_average is not None and self.weight_average.shadow:
+            state_dict = self.weight_average.state_dict_of(self)  # the checkpoint deploys the averaged weights
         super()._save_pretrained(save_directory, state_dict=state_dict)
+
+    def update(self) -> None:
+        """Called by LeRobot's training loop after every optimizer step: with ``ema_decay`` > 0, fold
+        the new weights into the average that checkpoints save (``policies/gcompact/ema.py``)."""
+        if self.weight_average is not None and self.training:
+            self.weight_average.update(self)
 
     def get_optim_params(self) -> list[dict]:
         """ACT's two groups (policy at ``optimizer_lr``, backbone at ``optimizer_lr_backbone``),
