@@ -7,17 +7,19 @@
 # scheduler) and the sampler's order does not depend on the step count, so the checkpoint at step N
 # is the policy an N-step training gives. Per-row outputs: OUT/eval/<step>/<preset>/eval_info.json;
 # the table: python perf/eval_table.py OUT/eval/*/. TRAIN_ARGS adds lerobot-train flags (e.g. the
-# weight average, TRAIN_ARGS=--policy.ema_decay=0.999); a collect or training already in OUT is reused.
+# weight average, TRAIN_ARGS=--policy.ema_decay=0.999); IMAGE_SIZE sets the wrist cameras' resolution
+# (default 64, the CPU budget's) for collect and evaluation; a collect or training already in OUT is reused.
 #
 #   perf/wipe_recipe_probe.sh outputs/wipe_100x3000_s0 0 100 3000 1000 flat_ood tilted_30
 set -euo pipefail
 out=$1 seed=$2 episodes=$3 steps=$4 save_freq=$5
 shift 5
+size=${IMAGE_SIZE:-64}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} HF_HUB_OFFLINE=1 MUJOCO_GL=${MUJOCO_GL:-egl}
 mkdir -p "$out/logs"
 cd "$out"
 [ -f data/wipe_world/meta/info.json ] || lerobot-equicontact collect --task wipe --output-repo-id local/wipe_world \
-  --root data/wipe_world --episodes "$episodes" --preset flat_in_dist --embodiment floating --image-size 64 \
+  --root data/wipe_world --episodes "$episodes" --preset flat_in_dist --embodiment floating --image-size "$size" \
   --seed "$seed" --lighting wrist --platform-surface > logs/collect.log 2>&1
 [ -f data/wipe_ee/meta/info.json ] || lerobot-equicontact convert --repo-id local/wipe_world --root data/wipe_world \
   --output-repo-id local/wipe_ee --output-root data/wipe_ee --target ee > logs/convert.log 2>&1
@@ -36,7 +38,7 @@ for preset in "$@"; do
     [ -f "$row/eval_info.json" ] && continue
     lerobot-eval --policy.path="$ckpt/pretrained_model" --policy.device=cpu --policy.inference_backend=onnxruntime \
       --policy.temporal_ensemble_coeff=-0.1 --env.type=equicontact_pih --env.preset="$preset" \
-      --env.embodiment=floating --env.image_size=64 --env.clip_actions=true --env.lighting=wrist \
+      --env.embodiment=floating --env.image_size="$size" --env.clip_actions=true --env.lighting=wrist \
       --env.platform_surface=true --env.policy_frame=ee --env.reference=ground_truth --env.task=wipe \
       --eval.n_episodes=20 --eval.batch_size=1 --seed=1000 --output_dir="$row" > "logs/eval_${step}_$preset.log" 2>&1
   done
