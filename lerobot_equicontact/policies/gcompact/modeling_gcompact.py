@@ -178,7 +178,7 @@ class GCompactPolicy(ACTPolicy):
         self._input_shapes = policy_input_shapes(config)
         self._aux_off_logged = False
         #: the averaged weights that checkpoints deploy (``ema_decay`` > 0), updated by :meth:`update`
-        self.weight_average = WeightAverage(config.ema_decay) if config.ema_decay > 0 else None
+        self.weight_average = WeightAverage(config.ema_decay, prefix="model.") if config.ema_decay > 0 else None
         self.reset()
 
     def reset(self) -> None:
@@ -214,7 +214,7 @@ class GCompactPolicy(ACTPolicy):
         """Called by LeRobot's training loop after every optimizer step: with ``ema_decay`` > 0, fold
         the new weights into the average that checkpoints save (``policies/gcompact/ema.py``)."""
         if self.weight_average is not None and self.training:
-            self.weight_average.update(self)
+            self.weight_average.update(self.model)  # the network only: not the text encoder
 
     def get_optim_params(self) -> list[dict]:
         """ACT's two groups (policy at ``optimizer_lr``, backbone at ``optimizer_lr_backbone``),
