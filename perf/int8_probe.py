@@ -5,7 +5,7 @@
 The paper-size network (dim 512, FFN 3200, 4 encoder layers, chunk 60, two 128x128 cameras,
 ResNet-18, random init) is exported with the backend's own ``export_onnx`` and run by ONNX Runtime
 on one thread: fp32 (what ``--policy.inference_backend=onnxruntime`` runs), dynamic int8 of the
-matmuls, and static int8 (QDQ, per-channel weights, MinMax calibration on ``--calibration``
+matmuls (``onnxruntime_int8``), dynamic int8 of convolutions and matmuls, and static int8 (QDQ, per-channel weights, MinMax calibration on ``--calibration``
 random observations) of the convolutions alone and of convolutions + matmuls. LeRobot's ACT chunk
 prediction (PyTorch) at the same shapes is the baseline of the same run. Reports single-thread
 CPU time (median) and the max action difference from PyTorch in normalised units: an int8 backend
@@ -84,6 +84,9 @@ def main() -> None:
         variants["dynamic int8, matmuls"] = os.path.join(tmp, "dyn.onnx")
         quantize_dynamic(pre, variants["dynamic int8, matmuls"], weight_type=QuantType.QInt8,
                          op_types_to_quantize=["MatMul", "Gemm"])
+        variants["dynamic int8, convolutions + matmuls"] = os.path.join(tmp, "dyn_conv.onnx")
+        quantize_dynamic(pre, variants["dynamic int8, convolutions + matmuls"], weight_type=QuantType.QUInt8,
+                         op_types_to_quantize=["Conv", "MatMul", "Gemm"])
         for label, ops in (("static int8, convolutions", ["Conv"]),
                            ("static int8, convolutions + matmuls", ["Conv", "MatMul", "Gemm"])):
             variants[label] = os.path.join(tmp, f"{len(ops)}.onnx")

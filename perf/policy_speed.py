@@ -18,7 +18,8 @@ Measured, each as the median over the timed repetitions, policies interleaved to
   ``GCompactPolicy.optimize_for_inference()`` (batch norms folded into convolutions, channels-last),
   and additionally under ``torch.autocast("cpu", dtype=torch.bfloat16)`` (pays off on CPUs with
   AVX512-BF16/AMX; the printed action difference shows its cost in accuracy), and with
-  ``inference_backend="onnxruntime"`` (the network run by ONNX Runtime, ``onnx_runtime.py``);
+  ``inference_backend="onnxruntime"`` (the network run by ONNX Runtime, ``onnx_runtime.py``) and
+  ``"onnxruntime_int8"`` (the same graph, matmuls dynamically quantized to int8);
 * the ResNet-18 trunk alone on the two cameras, to show where the time goes.
 
 Prints a Markdown table; ratios are G-CompACT / ACT from this run.
@@ -138,8 +139,13 @@ def main() -> None:
     gc_ort.load_state_dict(gc.state_dict())
     gc_ort.eval()
     gc_ort.config.inference_backend = "onnxruntime"
+    gc_int8 = make_policies(args.image_size, args.chunk, **sizes)[1]
+    gc_int8.load_state_dict(gc.state_dict())
+    gc_int8.eval()
+    gc_int8.config.inference_backend = "onnxruntime_int8"
     infer = {"act chunk": [], "gcompact step": [], "gcompact step (optimized)": [],
-             "gcompact step (optimized, bf16)": [], "gcompact step (onnxruntime)": [], "trunk, 2 cameras": []}
+             "gcompact step (optimized, bf16)": [], "gcompact step (onnxruntime)": [], "gcompact step (onnxruntime_int8)": [],
+             "trunk, 2 cameras": []}
 
     def bf16_step():
         with torch.autocast("cpu", dtype=torch.bfloat16):
@@ -152,9 +158,10 @@ def main() -> None:
             "gcompact step (optimized)": lambda: gc_fast.select_action(obs),
             "gcompact step (optimized, bf16)": bf16_step,
             "gcompact step (onnxruntime)": lambda: gc_ort.select_action(obs),
+            "gcompact step (onnxruntime_int8)": lambda: gc_int8.select_action(obs),
             "trunk, 2 cameras": lambda: [gc.model.backbone.trunk(obs[k]) for k in CAMS],
         }
-        gc.reset(), gc_fast.reset(), gc_ort.reset()
+        gc.reset(), gc_fast.reset(), gc_ort.reset(), gc_int8.reset()
         for fn in calls.values():
             fn(), fn()  # warm-up
         for _ in range(args.infer_steps):
@@ -165,6 +172,7 @@ def main() -> None:
         reference = gc.predict_action_chunk(obs)
         max_diff = (reference - gc_fast.predict_action_chunk(obs)).abs().max().item()
         ort_diff = (reference - gc_ort.predict_action_chunk(obs)).abs().max().item()
+        int8_diff = (reference - gc_int8.predict_action_chunk(obs)).abs().max().item()
         with torch.autocast("cpu", dtype=torch.bfloat16):
             bf16_diff = (reference - gc_fast.predict_action_chunk(obs).float()).abs().max().item()
 
@@ -191,13 +199,14 @@ def main() -> None:
     row("G-CompACT step after optimize_for_inference()", "act chunk", "gcompact step (optimized)")
     row("G-CompACT step, optimize_for_inference() + bf16 autocast", "act chunk", "gcompact step (optimized, bf16)")
     row("G-CompACT step, inference_backend=onnxruntime", "act chunk", "gcompact step (onnxruntime)")
+    row("G-CompACT step, inference_backend=onnxruntime_int8", "act chunk", "gcompact step (onnxruntime_int8)")
     row("of which: ResNet-18 trunk on the 2 cameras (plain fp32)", None, "trunk, 2 cameras")
     if not args.skip_train:
         ratio = {k: wall["act"] / wall[k] for k in ("gcompact", "gcompact on ACT's paths")}
         print(f"\ntraining samples/s vs ACT (wall): G-CompACT {ratio['gcompact']:.2f}x, on ACT's paths "
               f"{ratio["gcompact on ACT's paths"]:.2f}x")
     print(f"\nmax |action difference| vs plain (normalized units): optimized {max_diff:.2e}, "
-          f"optimized + bf16 {bf16_diff:.2e}, onnxruntime {ort_diff:.2e}")
+          f"optimized + bf16 {bf16_diff:.2e}, onnxruntime {ort_diff:.2e}, onnxruntime_int8 {int8_diff:.2e}")
 
 
 if __name__ == "__main__":

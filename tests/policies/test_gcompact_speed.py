@@ -109,3 +109,31 @@ def test_bad_inference_backend_is_one_line():
     with pytest.raises(UserError, match="inference_backend must be one of"):
         tiny_config(inference_backend="tensorrt")
     assert "onnxruntime" in GCompactConfig.__doc__
+
+
+def test_onnxruntime_int8_backend_quantizes_the_matmuls_and_stays_near_the_torch_actions():
+    pytest.importorskip("onnxruntime")
+    onnx = pytest.importorskip("onnx")
+    from lerobot_equicontact.policies.gcompact.onnx_runtime import InferenceGraph, export_onnx, quantize_int8
+
+    policy = make_policy()
+    policy.eval()
+    obs = observation(batch_size=2, seed=3)
+    expected = policy.predict_action_chunk(obs)
+    policy.config.inference_backend = "onnxruntime"
+    fp32 = policy.predict_action_chunk(obs)
+    policy.config.inference_backend = "onnxruntime_int8"  # the session is rebuilt for the new backend
+    got = policy.predict_action_chunk(obs)
+    assert got.shape == expected.shape and torch.isfinite(got).all()
+    # quantized: not the fp32 graph's actions, but near them (normalised units)
+    assert (got - fp32).abs().max() > 1e-6
+    assert (got - expected).abs().max() < 0.1
+    # the graph that runs has integer matrix products in place of the float ones
+    images = [obs[k] for k in policy.config.image_features]
+    text = policy.inference_text_embedding()
+    blob = export_onnx(InferenceGraph(policy.model, text).eval(), obs["observation.state"], images)
+    ops = {n.op_type for n in onnx.load_from_string(quantize_int8(blob)).graph.node}
+    plain = {n.op_type for n in onnx.load_from_string(blob).graph.node}
+    assert "MatMul" in plain and "MatMulInteger" in ops and "DynamicQuantizeLinear" in ops
+    # the option round-trips through the config like the fp32 backend
+    assert tiny_config(inference_backend="onnxruntime_int8").inference_backend == "onnxruntime_int8"

@@ -53,7 +53,9 @@ TASK_PROMPT_SET: dict[str, str] = {"insert": "pih_place", "pick": "pih_pick", "s
 _VARIANT_TO_TASK = {"place": "insert", "pick": "pick"}
 VISION_BACKBONES = ("resnet18", "resnet34", "resnet50", "clip_rn50")
 CLIP_RN50_TIMM_MODEL = "resnet50_clip"
-INFERENCE_BACKENDS = ("torch", "onnxruntime")
+#: ``inference_backend`` values run by ONNX Runtime (``onnx_runtime.py``); ``_int8``: matmuls quantized.
+ONNX_BACKENDS = ("onnxruntime", "onnxruntime_int8")
+INFERENCE_BACKENDS = ("torch", *ONNX_BACKENDS)
 
 
 @PreTrainedConfig.register_subclass("gcompact")
@@ -132,7 +134,10 @@ class GCompactConfig(ACTConfig):
             deployment. "torch" (default): PyTorch. "onnxruntime": the eval-mode network (prompt
             embedding and FiLM folded in) is exported once to ONNX and run by ONNX Runtime on CPU
             (``pip install 'lerobot_policy_equicontact[fast]'``), same actions to ~1e-6 and about half
-            the CPU time of PyTorch at the paper's sizes (``perf/policy_speed.py``). Training always
+            the CPU time of PyTorch at the paper's sizes (``perf/policy_speed.py``). "onnxruntime_int8":
+            the same graph with its matrix products dynamically quantized to int8 (no calibration data;
+            actions within about 1e-2, a success-rate check in docs/benchmarks.md), faster on CPUs with
+            int8 dot-product instructions (VNNI). Training always
             runs in PyTorch; the option is saved with the checkpoint and can be overridden at
             evaluation (``--policy.inference_backend=...``).
     """

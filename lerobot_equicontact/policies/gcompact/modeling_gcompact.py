@@ -46,7 +46,7 @@ from lerobot.utils.constants import OBS_IMAGES, OBS_STATE
 
 from lerobot_equicontact.processors.steps import AUX_REFERENCE_TARGET, check_policy_inputs
 
-from .configuration_gcompact import GCompactConfig
+from .configuration_gcompact import ONNX_BACKENDS, GCompactConfig
 from .ema import WeightAverage
 from .localization import AuxReferenceHead, aux_reference_loss
 from .processor_gcompact import policy_input_shapes
@@ -174,7 +174,7 @@ class GCompactPolicy(ACTPolicy):
         self.register_buffer("prompt_embedding_key", torch.tensor(0, dtype=torch.int64))
         self.register_buffer("prompt_embedding_ready", torch.tensor(False))
         self.inference_optimized = False
-        self._onnx = None  # the ONNX Runtime session of ``inference_backend="onnxruntime"``, built lazily
+        self._onnx = None  # the ONNX Runtime session of the ONNX backends, built lazily
         self._input_shapes = policy_input_shapes(config)
         self._aux_off_logged = False
         #: the averaged weights that checkpoints deploy (``ema_decay`` > 0), updated by :meth:`update`
@@ -271,7 +271,7 @@ class GCompactPolicy(ACTPolicy):
         # The checkpoint's input shapes (a 64x64 policy on a 32x32 env would otherwise run silently),
         # also for pre-processors saved before they had the `equicontact/policy_input_check` step.
         check_policy_inputs(batch, self._input_shapes, (OBS_STATE,))
-        if self.config.inference_backend == "onnxruntime":
+        if self.config.inference_backend in ONNX_BACKENDS:
             return self._predict_onnx(self._model_batch(batch))
         text = None
         if self.config.use_film:
@@ -279,14 +279,15 @@ class GCompactPolicy(ACTPolicy):
         with self.model.conditioned_on(text):
             return super().predict_action_chunk(self._model_batch(batch))
 
-    # -- ONNX Runtime inference (``inference_backend="onnxruntime"``) ---------------------------------
+    # -- ONNX Runtime inference (``inference_backend="onnxruntime"`` or ``"onnxruntime_int8"``) ------
     def _predict_onnx(self, batch: dict[str, Tensor]) -> Tensor:
         images = [batch[key] for key in self.config.image_features]
-        if self._onnx is None:
+        int8 = self.config.inference_backend == "onnxruntime_int8"
+        if self._onnx is None or self._onnx.int8 != int8:  # (re)built when the weights or the backend changed
             from .onnx_runtime import OnnxChunkPredictor
 
             text = self.inference_text_embedding() if self.config.use_film else None
-            self._onnx = OnnxChunkPredictor(self.model, text, batch[OBS_STATE], images)
+            self._onnx = OnnxChunkPredictor(self.model, text, batch[OBS_STATE], images, int8=int8)
         return self._onnx(batch[OBS_STATE], images).to(batch[OBS_STATE].device)
 
     def train(self, mode: bool = True):

@@ -9,6 +9,14 @@ ONNX Runtime fuses the convolutions with their folded batch norms and activation
 attention's matmuls, which at the paper's sizes takes about half the CPU time of PyTorch's eager
 forward for the same actions (``perf/policy_speed.py``; tested to 1e-4).
 
+``--policy.inference_backend=onnxruntime_int8`` quantizes that graph's matrix products (``MatMul``,
+``Gemm``: the transformer's and the heads' linear maps) to int8 with ONNX Runtime's own dynamic
+quantizer: int8 weights per tensor, activations quantized at run time, so it needs no calibration
+data. The convolutions stay fp32. The actions change by about 1e-2 normalised units (issue #17 asks
+for a success-rate check instead: ``perf/int8_success_probe.sh``); on CPUs with int8 dot-product
+instructions (AVX512-VNNI, AVX-VNNI) the step costs about 0.7x the fp32 graph's at the paper's sizes
+(``perf/int8_probe.py``, docs/benchmarks.md).
+
 The session is dropped whenever the weights may change (``policy.train()``, ``load_state_dict``)
 and rebuilt at the next prediction. Training never uses it.
 """
@@ -16,6 +24,9 @@ and rebuilt at the next prediction. Training never uses it.
 from __future__ import annotations
 
 import io
+import logging
+import os
+import tempfile
 import warnings
 
 import torch
@@ -58,21 +69,57 @@ def export_onnx(graph: InferenceGraph, state: Tensor, images: list[Tensor]) -> b
     return buffer.getvalue()
 
 
-class OnnxChunkPredictor:
-    """An ONNX Runtime session of a policy's ``InferenceGraph``, built from example inputs."""
+def quantize_int8(blob: bytes) -> bytes:
+    """``blob`` with its ``MatMul``/``Gemm`` nodes dynamically quantized to int8 (ONNX Runtime's quantizer).
 
-    def __init__(self, model: nn.Module, text_embedding: Tensor | None, state: Tensor, images: list[Tensor]):
+    The quantizer works on files: the graph goes through a temporary directory, which is removed.
+    Its shape-inference pre-pass runs first, as ONNX Runtime recommends; its log lines are silenced.
+    """
+    from onnxruntime.quantization import QuantType, quantize_dynamic
+    from onnxruntime.quantization.shape_inference import quant_pre_process
+
+    root = logging.getLogger()
+    level = root.level
+    root.setLevel(logging.ERROR)
+    try:
+        with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            src, pre, dst = (os.path.join(tmp, f"{n}.onnx") for n in ("fp32", "pre", "int8"))
+            with open(src, "wb") as f:
+                f.write(blob)
+            quant_pre_process(src, pre)
+            quantize_dynamic(pre, dst, weight_type=QuantType.QInt8, op_types_to_quantize=["MatMul", "Gemm"])
+            with open(dst, "rb") as f:
+                return f.read()
+    finally:
+        root.setLevel(level)
+
+
+class OnnxChunkPredictor:
+    """An ONNX Runtime session of a policy's ``InferenceGraph``, built from example inputs.
+
+    ``int8``: the graph's matrix products dynamically quantized (``quantize_int8``).
+    """
+
+    def __init__(self, model: nn.Module, text_embedding: Tensor | None, state: Tensor, images: list[Tensor],
+                 int8: bool = False):
+        flag = f"--policy.inference_backend=onnxruntime{'_int8' if int8 else ''}"
         try:
             import onnxruntime as ort
+            if int8:
+                import onnx  # noqa: F401  (the quantizer's dependency)
         except ImportError as err:
-            raise UserError(f"--policy.inference_backend=onnxruntime needs ONNX Runtime: {INSTALL_HINT}.") from err
+            raise UserError(f"{flag} needs ONNX Runtime and onnx: {INSTALL_HINT}.") from err
         if state.device.type != "cpu":
             raise UserError(
-                f"--policy.inference_backend=onnxruntime runs on the CPU, the policy is on {state.device.type}: "
+                f"{flag} runs on the CPU, the policy is on {state.device.type}: "
                 "use --policy.device=cpu, or --policy.inference_backend=torch on an accelerator."
             )
+        self.int8 = int8
         graph = InferenceGraph(model, text_embedding).eval()
         blob = export_onnx(graph, state, images)
+        if int8:
+            blob = quantize_int8(blob)
         options = ort.SessionOptions()
         options.intra_op_num_threads = torch.get_num_threads()
         options.inter_op_num_threads = 1
