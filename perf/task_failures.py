@@ -13,7 +13,8 @@ error)::
         --task screw --preset flat_ood --seeds 1001 1003 --policy-frame ee
 
 ``--policy-frame world_wrench`` for the CompACT baselines. The benchmark's small-budget env
-settings (floating gripper, 64x64 cameras, ``clip_actions``) are the defaults. ``--trace-every K``
+settings (floating gripper, 64x64 cameras, ``clip_actions``, world light) are the defaults; the task
+recipes' settings are flags (``--lighting wrist``, ``--platform-surface``, ``--temporal-ensemble-coeff``). ``--trace-every K``
 also prints every K-th step: the tool's yaw about the platform's z and the commanded one (the
 action's pose, deg), the tip depth (mm), the wrist torque about the tool axis and, for screwing,
 whether the thread is engaged and its turns.
@@ -44,6 +45,11 @@ def main() -> None:
     ap.add_argument("--policy-frame", default="ee", choices=("ee", "world_wrench", "world"))
     ap.add_argument("--embodiment", default="floating")
     ap.add_argument("--image-size", type=int, default=64)
+    ap.add_argument("--lighting", default="world", choices=("world", "wrist"), help="the env's lighting (screwing and "
+                    "wiping's CPU recipes: wrist)")
+    ap.add_argument("--platform-surface", action="store_true", help="the plate around the board (wiping's CPU recipe)")
+    ap.add_argument("--temporal-ensemble-coeff", type=float, default=None,
+                    help="override the checkpoint's ensembling coefficient (wiping's CPU recipe: -0.1)")
     ap.add_argument("--trace-every", type=int, default=0, metavar="K", help="print every K-th step's state (0: off)")
     args = ap.parse_args()
 
@@ -60,8 +66,11 @@ def main() -> None:
     reference = {"reference": "ground_truth"} if args.policy_frame == "ee" else {}
     env_cfg = EquiContactPegInHoleEnvConfig(preset=args.preset, task=args.task, policy_frame=args.policy_frame,
                                             embodiment=args.embodiment, image_size=args.image_size,
-                                            clip_actions=True, **reference)
+                                            clip_actions=True, lighting=args.lighting,
+                                            platform_surface=args.platform_surface, **reference)
     cfg = PreTrainedConfig.from_pretrained(args.checkpoint)
+    if args.temporal_ensemble_coeff is not None:
+        cfg.temporal_ensemble_coeff = args.temporal_ensemble_coeff
     cfg.pretrained_path, cfg.device = args.checkpoint, "cpu"
     policy = make_policy(cfg, env_cfg=env_cfg)
     policy.eval()

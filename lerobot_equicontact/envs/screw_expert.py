@@ -9,7 +9,8 @@ pose) and mapped to the world only at the output (``g_d = H @ g_d^H``): the expe
 Phases (hole frame, ``z`` into the hole):
 
 1. ``align``: to ``PRE_HEIGHT`` above the (``align_noise``-mis-estimated) hole centre, the peg axis
-   on the hole axis, **pre-wound** to the yaw ``-YAW_END`` (half the rotation to come, backwards);
+   on the hole axis, **pre-wound** to the yaw ``-YAW_END`` (half the rotation to come, backwards;
+   ``PREWIND_JITTER_DEG`` less by a random amount);
 2. ``contact``: descend at ``DESCENT_SPEED`` (1 cm/s) to ``CONTACT_PUSH`` below the surface, spiral search if resting
    on the surface (as the insertion expert);
 3. ``insert``: once the tip is below the surface, to the thread start plus ``INSERT_PUSH`` at the
@@ -48,6 +49,11 @@ SLOW_ZONE = 0.003
 ROTATION_SPEED = math.radians(120.0)  # rad/s about the tool axis (the Panda's last joint: <= 150 deg/s)
 OVERTURN_DEG = 12.0
 YAW_END = math.pi * SUCCESS_TURNS + math.radians(OVERTURN_DEG) / 2
+#: The pre-wind yaw is ``-YAW_END + U(0, PREWIND_JITTER_DEG)`` per episode (the expert's seeded generator,
+#: drawn after the alignment offset): 0 pre-winds every episode to ``-YAW_END``, so every demonstration
+#: locks the thread at the same yaw and ends at ``+YAW_END``; a jitter makes the lock yaw, and so the end
+#: of the rotation (``SUCCESS_TURNS`` after the lock), vary between demonstrations.
+PREWIND_JITTER_DEG = 0.0
 #: align -> contact once the commanded pose is at the goal and the measured one within these (m, rad):
 #: looser than the commanded accuracy, because collect's DART noise (1.5 deg std) shakes the measured pose
 ALIGN_TOL = (0.002, math.radians(5.0))
@@ -56,15 +62,17 @@ ALIGN_TOL = (0.002, math.radians(5.0))
 class ScriptedScrewExpert(PoseCommandExpert):
     """``expert = ScriptedScrewExpert(env); expert.reset(); action = expert.act(obs)``."""
 
-    def __init__(self, env, align_noise: float = 0.0015, seed: int | None = None):
+    def __init__(self, env, align_noise: float = 0.0015, seed: int | None = None,
+                 prewind_jitter_deg: float = PREWIND_JITTER_DEG):
+        self.prewind_jitter = math.radians(prewind_jitter_deg)
         super().__init__(env, align_noise, seed)
 
     def reset(self, seed: int | None = None) -> None:
         super().reset(seed)
         self.phase = "align"
         self._t_surface = 0.0
-        self._yaw = -YAW_END
-        self._yaw0 = -YAW_END
+        self._prewind = -YAW_END + (self.rng.uniform(0.0, self.prewind_jitter) if self.prewind_jitter else 0.0)
+        self._yaw = self._yaw0 = self._prewind
 
     def act(self, obs=None) -> np.ndarray:
         env, task = self.env, self.env.task_impl
@@ -74,7 +82,7 @@ class ScriptedScrewExpert(PoseCommandExpert):
         if self._cmd is None:
             self._cmd = ee.copy()
         depth = ee[2, 3]
-        R_pre = geo.rot_z(-YAW_END)
+        R_pre = geo.rot_z(self._prewind)
         if self.phase == "align":
             goal = geo.make_pose(R_pre, np.array([self.offset[0], self.offset[1], -PRE_HEIGHT]))
             self._move_towards(goal, MAX_SPEED, ALIGN_ANGULAR_SPEED)
