@@ -67,8 +67,11 @@ TASK_RECIPE_KEYS = ("episodes", "train_steps", "lighting", "temporal_ensemble_co
 TEMPORAL_ENSEMBLE_COEFF = 0.01
 #: Screwing on the CPU budget (issue #15, docs/results.md "Screwing with a light that moves with the
 #: wrist cameras"): 100 demonstrations and 3000 steps (30 x 1000 left the search unlearned: 15/16/14
-#: on flat OOD, tilted 30, y45) under the light that moves with the cameras (x135: 17/20 instead of 11/20).
-SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist"}
+#: on flat OOD, tilted 30, y45) under the light that moves with the cameras (x135: 17/20 instead of 11/20),
+#: evaluated with the newest chunk predictions weighted most, as wiping (docs/results.md "Screwing: the
+#: rotation stops short"; with 0.01 the executed yaw averages predictions made before the thread locked):
+#: 20/20/20/15/16 on the five unseen poses at seed 0 on the 2026-12-24 VM, against 16/16/17/13/14 with 0.01.
+SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist", "temporal_ensemble_coeff": -0.1}
 #: Wiping on the CPU budget (issue #15, docs/results.md "Wiping with a platform surface under the wrist
 #: light"): evaluated with the newest chunk predictions weighted most (w_i = exp(0.1 i), i = 0 the
 #: oldest; with 0.01 the executed action averages predictions made up to 1 s ago, before the ink ahead
