@@ -69,7 +69,7 @@ TEMPORAL_ENSEMBLE_COEFF = 0.01
 #: wrist cameras"): 100 demonstrations and 3000 steps (30 x 1000 left the search unlearned: 15/16/14
 #: on flat OOD, tilted 30, y45) under the light that moves with the cameras (x135: 17/20 instead of 11/20),
 #: evaluated with the newest chunk predictions weighted most, as wiping (docs/results.md "Screwing: the
-#: rotation stops short"; with 0.01 the executed yaw averages predictions made before the thread locked):
+#: rotation stops short"; with 0.01 the executed action averages a chunk's predictions made up to 1 s ago):
 #: 20/20/20/15/16 on the five unseen poses at seed 0 on the 2026-12-24 VM, against 16/16/17/13/14 with 0.01.
 SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist", "temporal_ensemble_coeff": -0.1}
 #: Wiping on the CPU budget (issue #15, docs/results.md "Wiping with a platform surface under the wrist
