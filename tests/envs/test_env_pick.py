@@ -124,6 +124,9 @@ def test_check_env_passes_for_pick():
 
     e = EquiContactEnv(embodiment="floating", task="pick", cameras=("wrist_left",), image_size=32, render_size=48, max_episode_steps=5)
     try:
+        # check_env's first step samples the action space unseeded, and about 1 % of uniform rot6d
+        # samples are (near) degenerate, which the env rejects: seed it so the test is deterministic
+        e.action_space.seed(0)
         check_env(e, skip_render_check=False)
         obs, _ = e.reset(seed=1)
         assert obs["gripper"].shape == (1,) and obs["gripper"][0] == pytest.approx(0.025 + 2 * pk.FINGER_OPEN)

@@ -70,6 +70,9 @@ def test_the_task_is_registered_with_its_prompts_and_the_15_column_action():
 def test_check_env(env):
     from gymnasium.utils.env_checker import check_env
 
+    # check_env's first step samples the action space unseeded, and about 1 % of uniform rot6d
+    # samples are (near) degenerate, which the env rejects: seed it so the test is deterministic
+    env.action_space.seed(0)
     check_env(env, skip_render_check=True)
     assert env.task_description == ScrewTask.prompts()[0]
 
@@ -158,6 +161,25 @@ def test_the_expert_screws_in_with_the_papers_gain_sequence(env, seed):
     # high-gain alignment -> contact (fine search) -> insertion (lock the thread) -> low gains (rotation)
     order = [m for i, m in enumerate(modes) if i == 0 or modes[i - 1] != m]
     assert order == [GainMode.HIGH, GainMode.CONTACT, GainMode.INSERTION, GainMode.LOW]
+
+
+def test_the_pre_wind_jitter_moves_the_thread_lock_and_the_expert_still_screws_in(env):
+    from lerobot_equicontact.envs.screw_expert import YAW_END, ScriptedScrewExpert
+
+    assert ScriptedScrewExpert(env, seed=3)._prewind == -YAW_END  # the default: no jitter
+    jittered = [ScriptedScrewExpert(env, seed=s, prewind_jitter_deg=20.0)._prewind for s in range(6)]
+    assert all(-YAW_END < y <= -YAW_END + math.radians(20.0) for y in jittered) and len(set(jittered)) == 6
+    obs, _ = env.reset(seed=3, options={"preset": "flat_in_dist"})
+    expert = ScriptedScrewExpert(env, seed=3, prewind_jitter_deg=20.0)
+    expert.reset(seed=3)
+    locked_at = None
+    for _ in range(300):
+        obs, _, term, trunc, info = env.step(expert.act(obs))
+        if locked_at is None and env.task_impl.engaged:
+            locked_at = env.task_impl.yaw()
+        if term or trunc:
+            break
+    assert info["is_success"] and abs(locked_at - expert._prewind) < math.radians(3.0)
 
 
 def test_a_timed_out_episode_names_why():

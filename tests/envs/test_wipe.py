@@ -79,6 +79,9 @@ def test_the_task_is_registered_with_its_prompts_and_observation():
 def test_check_env(env):
     from gymnasium.utils.env_checker import check_env
 
+    # check_env's first step samples the action space unseeded, and about 1 % of uniform rot6d
+    # samples are (near) degenerate, which the env rejects: seed it so the test is deterministic
+    env.action_space.seed(0)
     check_env(env, skip_render_check=True)
     obs, info = env.reset(seed=3)
     assert obs["erased_fraction"].shape == (1,) and obs["erased_fraction"][0] == 0.0
