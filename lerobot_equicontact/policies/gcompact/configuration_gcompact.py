@@ -136,8 +136,9 @@ class GCompactConfig(ACTConfig):
             (``pip install 'lerobot_policy_equicontact[fast]'``), same actions to ~1e-6 and about half
             the CPU time of PyTorch at the paper's sizes (``perf/policy_speed.py``). "onnxruntime_int8":
             the same graph with its matrix products dynamically quantized to int8 (no calibration data;
-            actions within about 1e-2, a success-rate check in docs/benchmarks.md), faster on CPUs with
-            int8 dot-product instructions (VNNI). Training always
+            actions off by about 1e-2 on average and up to 0.1-0.4 normalised units on trained
+            policies, so it is checked by success rate, docs/benchmarks.md), faster on CPUs with int8
+            dot-product instructions (VNNI). Training always
             runs in PyTorch; the option is saved with the checkpoint and can be overridden at
             evaluation (``--policy.inference_backend=...``).
     """

@@ -12,10 +12,11 @@ forward for the same actions (``perf/policy_speed.py``; tested to 1e-4).
 ``--policy.inference_backend=onnxruntime_int8`` quantizes that graph's matrix products (``MatMul``,
 ``Gemm``: the transformer's and the heads' linear maps) to int8 with ONNX Runtime's own dynamic
 quantizer: int8 weights per tensor, activations quantized at run time, so it needs no calibration
-data. The convolutions stay fp32. The actions change by about 1e-2 normalised units (issue #17 asks
-for a success-rate check instead: ``perf/int8_success_probe.sh``); on CPUs with int8 dot-product
-instructions (AVX512-VNNI, AVX-VNNI) the step costs about 0.7x the fp32 graph's at the paper's sizes
-(``perf/int8_probe.py``, docs/benchmarks.md).
+data. The convolutions stay fp32. On trained policies the actions move by about 1e-2 normalised
+units on average and up to 0.1-0.4 at the worst frame (``perf/int8_action_diff.py``), so it is checked
+by success rate instead (``perf/int8_success_probe.sh``); on CPUs with int8 dot-product instructions
+(AVX512-VNNI, AVX-VNNI) the step costs about 0.7x the fp32 graph's at the paper's sizes
+(``perf/policy_speed.py``, docs/benchmarks.md).
 
 The session is dropped whenever the weights may change (``policy.train()``, ``load_state_dict``)
 and rebuilt at the next prediction. Training never uses it.
