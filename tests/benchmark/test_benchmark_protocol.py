@@ -46,7 +46,7 @@ def test_every_row_names_a_known_method_and_scenario_preset():
 
 
 def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_path, monkeypatch):
-    """``Budget.task_recipes`` (screwing's 100 x 3000 under the wrist light on the small budget): the
+    """``Budget.task_recipes`` (screwing's 100 x 3000 under the wrist light, evaluated at -0.1, on the small budget): the
     task's collect, every training on its demonstrations and its rows' evaluations take the recipe;
     the other tasks keep the budget's; an explicit ``--episodes`` / ``--train-steps`` / ``--lighting``
     applies to every task."""
@@ -55,7 +55,8 @@ def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_
     for budget in BUDGETS.values():
         for task, recipe in budget.task_recipes.items():
             assert task in protocol.TASK_DATA and recipe and set(recipe) <= set(protocol.TASK_RECIPE_KEYS)
-    assert BUDGETS["small"].task_recipes["screw"] == {"episodes": 100, "train_steps": 3000, "lighting": "wrist"}
+    assert BUDGETS["small"].task_recipes["screw"] == {"episodes": 100, "train_steps": 3000, "lighting": "wrist",
+                                                      "temporal_ensemble_coeff": -0.1}
     assert BUDGETS["small"].task_recipes["wipe"] == {"temporal_ensemble_coeff": -0.1, "lighting": "wrist",
                                                      "platform_surface": True}
     b = dataclasses.replace(BUDGETS["small"], task_recipes={"screw": {"episodes": 7, "train_steps": 9, "lighting": "wrist"},
