@@ -70,7 +70,8 @@ TEMPORAL_ENSEMBLE_COEFF = 0.01
 #: on flat OOD, tilted 30, y45) under the light that moves with the cameras (x135: 17/20 instead of 11/20),
 #: evaluated with the newest chunk predictions weighted most, as wiping (docs/results.md "Screwing: the
 #: rotation stops short"; with 0.01 the executed action averages a chunk's predictions made up to 1 s ago):
-#: 20/20/20/15/16 on the five unseen poses at seed 0 on the 2026-12-24 VM, against 16/16/17/13/14 with 0.01.
+#: 20/20/20/15/16, 20 x5 and 19/20/20/20/19 on the five unseen poses at seeds 0, 1, 2 on the 2026-12-24 VM,
+#: against 76, 77 and 82 of 100 with 0.01 on the same checkpoints.
 SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist", "temporal_ensemble_coeff": -0.1}
 #: Wiping on the CPU budget (issue #15, docs/results.md "Wiping with a platform surface under the wrist
 #: light"): evaluated with the newest chunk predictions weighted most (w_i = exp(0.1 i), i = 0 the
