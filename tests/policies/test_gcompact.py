@@ -123,6 +123,24 @@ def test_config_rejects_bad_values():
         tiny_config(n_action_steps=3)
     with pytest.raises(ValueError, match="prompt_set"):
         tiny_config(prompt_set="nope")
+    with pytest.raises(ValueError, match="last_stage_stride"):
+        tiny_config(last_stage_stride=4)
+    # torchvision's BasicBlock has no dilation: one line naming the flag and the fix, not its traceback
+    with pytest.raises(ValueError, match="replace_final_stride_with_dilation.*last_stage_stride=1"):
+        tiny_config(replace_final_stride_with_dilation=True)
+
+
+def test_last_stage_stride_one_doubles_the_feature_map_with_the_same_weights():
+    policies = {s: make_policy(last_stage_stride=s) for s in (2, 1)}
+    policies[1].load_state_dict(policies[2].state_dict())  # the same parameters, nothing added or renamed
+    x = torch.rand(2, *IMG)
+    for s, policy in policies.items():
+        fmap = policy.model.backbone.trunk(x)
+        assert fmap.shape[-2:] == (IMG[1] // (16 * s), IMG[2] // (16 * s))
+    policy = policies[1]
+    policy.train()
+    loss, _ = policy.forward(training_batch())
+    assert torch.isfinite(loss)
 
 
 def test_pick_variant_and_extra_cameras():

@@ -79,6 +79,11 @@ class GCompactConfig(ACTConfig):
             name ("ResNet18_Weights.IMAGENET1K_V1") or "DEFAULT". clip_rn50: a timm pretrained tag
             ("openai", "DEFAULT" = openai, loaded from the Hub as ``timm/resnet50_clip.openai``), or a
             path to a local ``.safetensors``/``.pth`` state dict of timm's ``resnet50_clip``.
+        last_stage_stride: stride of the torchvision ResNet's last stage (``layer4``): 2 (ACT's, feature
+            maps of H/32 x W/32: 2x2 tokens per camera at 64x64) or 1 (H/16 x W/16, 4x4 at 64x64; the
+            "last stride 1" of re-identification networks, the same weights and parameters). ACT's
+            ``replace_final_stride_with_dilation`` does the same for resnet50 only: torchvision's
+            BasicBlock (resnet18/34) has no dilation.
         freeze_backbone: no gradient through the backbone (the paper's "frozen" ablation). The
             backbone's learning rate otherwise is ACT's ``optimizer_lr_backbone`` (paper: equal to
             ``optimizer_lr``, 1e-5; "slow backbone" ablation: 10%).
@@ -154,6 +159,7 @@ class GCompactConfig(ACTConfig):
     # Vision backbone.
     vision_backbone: str = "resnet18"
     pretrained_backbone_weights: str | None = "DEFAULT"
+    last_stage_stride: int = 2
     freeze_backbone: bool = False
 
     # Language conditioning (FiLM on the visual feature map).
@@ -200,6 +206,13 @@ class GCompactConfig(ACTConfig):
             raise UserError(f"--policy.inference_backend must be one of {INFERENCE_BACKENDS}, got {self.inference_backend!r}.")
         if self.vision_backbone not in VISION_BACKBONES:
             raise UserError(f"--policy.vision_backbone must be one of {VISION_BACKBONES}, got {self.vision_backbone!r}.")
+        if self.last_stage_stride not in (1, 2):
+            raise UserError(f"--policy.last_stage_stride must be 1 or 2, got {self.last_stage_stride!r}.")
+        if self.last_stage_stride != 2 and self.vision_backbone == "clip_rn50":
+            raise UserError("--policy.last_stage_stride=1 applies to the torchvision ResNets only; use 2 with clip_rn50.")
+        if self.replace_final_stride_with_dilation and self.vision_backbone in ("resnet18", "resnet34"):
+            raise UserError(f"--policy.replace_final_stride_with_dilation=true needs resnet50 (torchvision's {self.vision_backbone} "
+                            "has no dilation); for the same H/16 feature maps use --policy.last_stage_stride=1.")
         self._validate_sizes()
         if self.temporal_ensemble_coeff is not None and self.n_action_steps > 1:
             raise NotImplementedError(

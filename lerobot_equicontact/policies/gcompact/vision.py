@@ -1,9 +1,11 @@
 """Vision trunks of G-CompACT and the FiLM layer that conditions them on the task text.
 
-Trunks map ``(B, 3, H, W)`` images to a feature map ``z_raw`` of shape ``(B, C, H/32, W/32)``:
+Trunks map ``(B, 3, H, W)`` images to a feature map ``z_raw`` of shape ``(B, C, H/32, W/32)`` (``H/16`` with
+``last_stage_stride=1`` or dilation):
 
 * torchvision ResNets ("resnet18" ...), built exactly as in LeRobot's ACT (``FrozenBatchNorm2d``,
-  ``layer4`` output, optional dilation of the last stage);
+  ``layer4`` output, optional dilation of the last stage), or with ``layer4``'s stride set to 1
+  (``last_stage_stride=1``: ``H/16 x W/16``);
 * "clip_rn50": the CLIP ResNet-50 image tower from timm (``resnet50_clip``: stem + 4 stages, 2048
   channels). CLIP's attention-pool head is dropped: ACT consumes the spatial feature map as tokens.
   Batch norms are frozen like ACT's. timm is an optional dependency (``lerobot[timm-dep]``).
@@ -25,7 +27,7 @@ from .configuration_gcompact import CLIP_RN50_TIMM_MODEL, GCompactConfig
 class TorchvisionResNetTrunk(nn.Module):
     """LeRobot ACT's backbone: a torchvision ResNet up to ``layer4`` with frozen batch norms."""
 
-    def __init__(self, name: str, weights: str | None, dilation: bool):
+    def __init__(self, name: str, weights: str | None, dilation: bool, last_stage_stride: int = 2):
         super().__init__()
         import torchvision
         from torchvision.models._utils import IntermediateLayerGetter
@@ -34,6 +36,10 @@ class TorchvisionResNetTrunk(nn.Module):
         model = getattr(torchvision.models, name)(
             replace_stride_with_dilation=[False, False, bool(dilation)], weights=weights, norm_layer=FrozenBatchNorm2d
         )
+        if last_stage_stride == 1:  # the first block's strided 3x3 conv and its 1x1 downsample
+            for m in model.layer4[0].modules():
+                if isinstance(m, nn.Conv2d) and m.stride == (2, 2):
+                    m.stride = (1, 1)
         self.out_channels = model.fc.in_features
         self.body = IntermediateLayerGetter(model, return_layers={"layer4": "feature_map"})
 
@@ -81,7 +87,8 @@ def make_vision_trunk(config: GCompactConfig) -> nn.Module:
     if config.vision_backbone == "clip_rn50":
         return ClipRN50Trunk(config.pretrained_backbone_weights)
     return TorchvisionResNetTrunk(
-        config.vision_backbone, config.pretrained_backbone_weights, config.replace_final_stride_with_dilation
+        config.vision_backbone, config.pretrained_backbone_weights, config.replace_final_stride_with_dilation,
+        config.last_stage_stride,
     )
 
 
