@@ -8,7 +8,9 @@
 # is the policy an N-step training gives. Per-row outputs: OUT/eval/<step>/<preset>/eval_info.json;
 # the table: python perf/eval_table.py OUT/eval/*/. TRAIN_ARGS adds lerobot-train flags (e.g. the
 # weight average, TRAIN_ARGS=--policy.ema_decay=0.999); IMAGE_SIZE sets the wrist cameras' resolution
-# (default 64, the CPU budget's) for collect and evaluation; a collect or training already in OUT is reused.
+# (default 64, the CPU budget's) for collect and evaluation; COLLECT_ARGS adds collect flags (e.g. the line
+# labels of the auxiliary line loss, COLLECT_ARGS=--task-labels TRAIN_ARGS=--policy.aux_line_weight=1); a
+# collect or training already in OUT is reused.
 #
 #   perf/wipe_recipe_probe.sh outputs/wipe_100x3000_s0 0 100 3000 1000 flat_ood tilted_30
 set -euo pipefail
@@ -20,7 +22,7 @@ mkdir -p "$out/logs"
 cd "$out"
 [ -f data/wipe_world/meta/info.json ] || lerobot-equicontact collect --task wipe --output-repo-id local/wipe_world \
   --root data/wipe_world --episodes "$episodes" --preset flat_in_dist --embodiment floating --image-size "$size" \
-  --seed "$seed" --lighting wrist --platform-surface > logs/collect.log 2>&1
+  --seed "$seed" --lighting wrist --platform-surface ${COLLECT_ARGS:-} > logs/collect.log 2>&1
 [ -f data/wipe_ee/meta/info.json ] || lerobot-equicontact convert --repo-id local/wipe_world --root data/wipe_world \
   --output-repo-id local/wipe_ee --output-root data/wipe_ee --target ee > logs/convert.log 2>&1
 [ -e train/equicontact_wipe/checkpoints/last ] || lerobot-train --policy.type=gcompact --dataset.repo_id=local/wipe_ee \

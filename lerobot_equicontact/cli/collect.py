@@ -51,6 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--platform-surface", action="store_true",
                    help="a plate around the board that moves with the platform (evaluate with the same "
                         "--env.platform_surface=true; docs/env.md 'Background')")
+    p.add_argument("--task-labels", action="store_true",
+                   help="also record the task's privileged training labels as observation.<name> (wipe: "
+                        "observation.marker_line, the line's vertices in the board frame; for --policy.aux_line_weight)")
     p.add_argument("--max-episode-steps", type=int, default=300)
     p.add_argument("--max-attempts", type=int, default=None, help="give up after this many attempts (default 2N+5)")
     p.add_argument("--push-to-hub", action="store_true")
@@ -98,6 +101,7 @@ def _collect(args: argparse.Namespace, collect_demonstrations):
         lighting=args.lighting,
         randomize_background=args.randomize_background,
         platform_surface=args.platform_surface,
+        task_labels=args.task_labels,
         **({} if args.execution_noise is None else
            {"execution_noise": (args.execution_noise[0] / 1000.0, args.execution_noise[1])}),
         push_to_hub=args.push_to_hub,

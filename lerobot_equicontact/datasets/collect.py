@@ -258,6 +258,7 @@ def collect_demonstrations(
     lighting: str = "world",
     randomize_background: bool = False,
     platform_surface: bool = False,
+    task_labels: bool = False,
 ) -> CollectionResult:
     """Record ``episodes`` successful expert demonstrations into the new dataset ``root``.
 
@@ -271,7 +272,9 @@ def collect_demonstrations(
     strings come from the paper's picking prompts. ``lighting``: the env's (``envs.scene.LIGHTINGS``; evaluate
     with the same ``--env.lighting``). ``randomize_background``: a random table colour per episode (the
     env's; evaluate without it). ``platform_surface``: a plate around the board that moves with it (the
-    env's; evaluate with the same ``--env.platform_surface``). ``variant`` is the deprecated name of
+    env's; evaluate with the same ``--env.platform_surface``). ``task_labels``: also record the task's
+    privileged training labels (``Task.label_dims``, e.g. wiping's ``observation.marker_line``; an error
+    for a task without any). ``variant`` is the deprecated name of
     ``embodiment``.
     """
     if variant is not None:
@@ -284,6 +287,11 @@ def collect_demonstrations(
     from ..envs.validation import check_choice
 
     check_choice(lighting, "lighting (--lighting)", LIGHTINGS)
+    if task_labels:
+        from ..envs.tasks import get_task_class
+
+        if not get_task_class(task).label_dims:
+            raise UserError(f"--task-labels: the {task!r} task has no training labels (Task.label_dims); drop the flag.")
     root = Path(root)
     _refuse_existing(root)
     made = [p for p in (root.parent, *root.parent.parents) if not p.exists()]
@@ -301,7 +309,7 @@ def collect_demonstrations(
                     shutil.rmtree(stale, ignore_errors=True)
             result = _collect(repo_id, root, episodes, preset, embodiment, image_size, seed, cameras, reference,
                               max_episode_steps, max_attempts, progress, task, execution_noise, stop, lighting,
-                              randomize_background, platform_surface)
+                              randomize_background, platform_surface, task_labels)
     except BaseException:
         if not root.exists():
             for p in made:  # parent folders this call created, now empty
@@ -328,7 +336,7 @@ def collect_demonstrations(
 
 def _collect(repo_id, root, episodes, preset, embodiment, image_size, seed, cameras, reference, max_episode_steps,
              max_attempts, progress, task, execution_noise, stop: _StopRequests, lighting: str = "world",
-             randomize_background: bool = False, platform_surface: bool = False) -> CollectionResult:
+             randomize_background: bool = False, platform_surface: bool = False, task_labels: bool = False) -> CollectionResult:
     from tqdm import tqdm
 
     from ..envs import EquiContactEnv
@@ -353,6 +361,8 @@ def _collect(repo_id, root, episodes, preset, embodiment, image_size, seed, came
     expert = env.task_impl.make_expert(env, seed=seed)
     columns = tuple(name for name, *_ in env.task_impl.action_columns)
     extra = {"extra_action_names": columns} if columns else {}
+    if task_labels:
+        extra["label_dims"] = env.task_impl.label_dims
     tmp = root.parent / f".{root.name}.partial-{uuid.uuid4().hex[:8]}"
     failures: Counter = Counter()
     frames = attempts = 0
@@ -376,7 +386,8 @@ def _collect(repo_id, root, episodes, preset, embodiment, image_size, seed, came
             n = 0
             while True:
                 action = expert.act(obs)
-                writer.add_frame(obs["agent_pos"], obs["wrench"], obs["reference_pose"], action, obs.get("pixels", {}), prompt)
+                writer.add_frame(obs["agent_pos"], obs["wrench"], obs["reference_pose"], action, obs.get("pixels", {}), prompt,
+                                 env.task_impl.labels() if task_labels else None)
                 n += 1
                 # DART: the env executes a perturbed command, the dataset keeps the expert's label
                 obs, _, terminated, truncated, info = env.step(noise.perturb(action))

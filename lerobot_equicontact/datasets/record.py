@@ -72,11 +72,17 @@ class WorldDatasetWriter:
         robot_type: str | None = "equicontact_pih",
         use_videos: bool = True,
         extra_action_names: Sequence[str] = (),
+        label_dims: dict[str, int] | None = None,
     ) -> None:
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
         self.cameras = tuple(cameras)
         self.features = world_features(self.cameras, image_size, use_videos, extra_action_names)
+        #: privileged training labels (``Task.label_dims``): ``observation.<name>`` float32 vectors
+        self.label_dims = dict(label_dims or {})
+        for name, dim in self.label_dims.items():
+            self.features[schema.label_key(name)] = {"dtype": "float32", "shape": (dim,),
+                                                     "names": [f"{name}.{i}" for i in range(dim)]}
         self.action_dim = self.features[schema.ACTION]["shape"][0]
         self.dataset = LeRobotDataset.create(
             repo_id=repo_id,
@@ -96,8 +102,10 @@ class WorldDatasetWriter:
         action: Any,
         images: dict[str, np.ndarray],
         task: str,
+        labels: dict[str, Any] | None = None,
     ) -> None:
-        """``state`` is the measured world pose ``[p, rot6d]`` (9), ``action`` the 15 (+ extra) columns."""
+        """``state`` is the measured world pose ``[p, rot6d]`` (9), ``action`` the 15 (+ extra) columns,
+        ``labels`` one vector per name of ``label_dims`` (the writer's)."""
         parts = {}
         for label, value, want in (
             ("state (pose)", state, schema.WORLD_POSE_DIM),
@@ -124,6 +132,14 @@ class WorldDatasetWriter:
             if img.shape != want or img.dtype != np.uint8:
                 raise ValueError(f"{schema.image_key(cam)}: expected uint8 {want}, got {img.dtype} {img.shape}.")
             frame[schema.image_key(cam)] = img
+        labels = labels or {}
+        if set(labels) != set(self.label_dims):
+            raise KeyError(f"labels: expected {sorted(self.label_dims)}, got {sorted(labels)}.")
+        for name, dim in self.label_dims.items():
+            arr = np.asarray(labels[name], dtype=np.float32).reshape(-1)
+            if arr.shape != (dim,) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"{schema.label_key(name)}: expected {dim} finite numbers, got {np.shape(labels[name])}.")
+            frame[schema.label_key(name)] = arr
         self.dataset.add_frame(frame)
 
     def save_episode(self, parallel_encoding: bool = True) -> None:

@@ -64,6 +64,9 @@ STATE = "observation.state"
 WRENCH = "observation.wrench"
 REFERENCE_POSE = "observation.reference_pose"
 EE_POSE_IN_REF = "observation.ee_pose_in_ref"
+#: a task's privileged training label (``Task.label_dims``, ``collect --task-labels``), in the task's
+#: reference frame, carried unchanged by ``convert``; e.g. wiping's ``observation.marker_line`` (6)
+LABEL_PREFIX = "observation."
 ACTION = "action"
 IMAGE_PREFIX = "observation.images."
 #: the simulator's cameras (``envs.scene`` places them; ``--env.cameras`` chooses among them)
@@ -128,6 +131,10 @@ class SchemaError(UserError):
 
 def image_key(camera: str) -> str:
     return IMAGE_PREFIX + camera
+
+
+def label_key(name: str) -> str:
+    return LABEL_PREFIX + name
 
 
 def _missing_message(key: str, missing: Sequence[str], names: Sequence[str] | None) -> str:

@@ -166,6 +166,14 @@ def reference_in_ee(ee_pose_in_ref9: Any) -> Any:
         return geo.pose_to_pos_rot6d(geo.se3_inverse(h))
 
 
+def reference_points_in_ee(ee_pose_in_ref9: Any, points: Any) -> Any:
+    """Points ``(..., n, 3)`` given in the reference frame, in the end-effector frame
+    (``g^-1 g_ref p``), from ``ee_pose_in_ref = g_ref^-1 g`` (``(..., 9)``): the target of G-CompACT's
+    auxiliary line head (wiping's marker line, recorded in the board frame)."""
+    h = world_pose_to_matrix(ee_pose_in_ref9, "observation.ee_pose_in_ref ([p, rot6d])")
+    return (points - h[..., None, :3, 3]) @ h[..., :3, :3]  # row-wise R^T (p - t)
+
+
 def sample_reference_noise(
     batch_shape: tuple[int, ...],
     position_noise: float = DEFAULT_POSITION_NOISE,

@@ -537,6 +537,56 @@ class AuxReferenceTargetStep(ProcessorStep):
         return features
 
 
+#: batch key of G-CompACT's auxiliary line target, written by :class:`AuxLineTargetStep` (training only)
+AUX_LINE_TARGET = "observation.aux_line_target"
+
+
+@ProcessorStepRegistry.register("equicontact/aux_line_target")
+@dataclass(kw_only=True)
+class AuxLineTargetStep(ProcessorStep):
+    """Training-time target of G-CompACT's auxiliary line head: wiping's marker line seen from the EE.
+
+    Writes ``observation.aux_line_target`` (``3 * n`` numbers: the ``n`` vertices ``[x, y, z]`` in the
+    end-effector frame, m) from ``observation.marker_line`` (``2 * n``: the vertices in the board
+    frame, the task's reference frame, as ``collect --task-labels`` records them) and
+    ``observation.ee_pose_in_ref`` (:func:`frames.reference_points_in_ee`). Training and validation
+    transitions only (those with an action), like :class:`AuxReferenceTargetStep`; the key is not an
+    input feature, so the normalizer leaves it as it is, and deployment needs no line.
+    """
+
+    line_key: str = schema.label_key("marker_line")
+    ee_pose_in_ref_key: str = schema.EE_POSE_IN_REF
+    target_key: str = AUX_LINE_TARGET
+
+    def __call__(self, transition: dict) -> dict:
+        if not _TrainingNoiseStep._is_training(transition):
+            return transition
+        obs = transition[TransitionKey.OBSERVATION]
+        if self.line_key not in obs or self.ee_pose_in_ref_key not in obs:
+            return transition  # the policy logs once that its auxiliary loss is off
+        h = _as_tensor(obs[self.ee_pose_in_ref_key]).float()
+        line = _as_tensor(obs[self.line_key]).float()
+        if h.ndim == 1:
+            h, line = h.unsqueeze(0), line.unsqueeze(0)
+        if line.shape[-1] % 2 or h.shape[-1] != schema.WORLD_POSE_DIM:
+            raise ValueError(f"equicontact/aux_line_target: '{self.line_key}' {tuple(line.shape)} must hold (x, y) vertex "
+                             f"pairs and '{self.ee_pose_in_ref_key}' {tuple(h.shape)} one [p, rot6d] pose per sample.")
+        xy = line.reshape(*line.shape[:-1], -1, 2)
+        points = torch.cat([xy, torch.zeros_like(xy[..., :1])], dim=-1)  # the board surface, z = 0
+        target = frames.reference_points_in_ee(h, points).flatten(-2)
+        new = dict(transition)
+        new[TransitionKey.OBSERVATION] = {**obs, self.target_key: target}
+        return new
+
+    def get_config(self) -> dict[str, Any]:
+        return {"line_key": self.line_key, "ee_pose_in_ref_key": self.ee_pose_in_ref_key, "target_key": self.target_key}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
 @ProcessorStepRegistry.register("equicontact/normalized_noise")
 @dataclass(kw_only=True)
 class NormalizedNoiseStep(_TrainingNoiseStep):

@@ -44,6 +44,10 @@ class Task:
     action_columns: ClassVar[tuple[tuple[str, float, float], ...]] = ()
     #: extra observation keys -> dimension (float32 vectors)
     observation_dims: ClassVar[dict[str, int]] = {}
+    #: privileged training labels -> dimension (float32 vectors, in the task's reference frame, constant
+    #: or not): ``collect --task-labels`` records them as ``observation.<key>``; the env never observes
+    #: them, so no policy input can depend on them (:meth:`labels`)
+    label_dims: ClassVar[dict[str, int]] = {}
     #: extra ``reset(options=...)`` keys the task accepts
     reset_options: ClassVar[frozenset[str]] = frozenset()
     #: the scene objects (``"platform"``, ``"peg"``) whose point-cloud estimates the task's reference
@@ -172,6 +176,10 @@ class Task:
 
     # ------------------------------------------------------------------ observation / info
     def observation(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def labels(self) -> dict[str, np.ndarray]:
+        """The :attr:`label_dims` values of the current state (privileged: for training targets only)."""
         return {}
 
     def info(self) -> dict[str, Any]:

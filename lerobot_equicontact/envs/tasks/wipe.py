@@ -131,6 +131,8 @@ class WipeTask(Task):
     name: ClassVar[str] = "wipe"
     prompt_set = "wipe"
     observation_dims = {"erased_fraction": 1}
+    #: the line's vertices ``(x0, y0, x1, y1, x2, y2)`` in the board frame (the reference frame), m
+    label_dims = {"marker_line": 2 * (MARKER_STROKES + 1)}
     reset_options = frozenset({"marker_line"})
     reference_objects = ()  # the point-cloud providers estimate a holed board, not a whiteboard
     expert = "lerobot_equicontact.envs.wipe_expert:ScriptedWipeExpert"
@@ -243,6 +245,9 @@ class WipeTask(Task):
 
     def observation(self) -> dict[str, np.ndarray]:
         return {"erased_fraction": np.array([self.erased_fraction()], dtype=np.float32)}
+
+    def labels(self) -> dict[str, np.ndarray]:
+        return {"marker_line": self.vertices.reshape(-1).astype(np.float32)}
 
     def info(self) -> dict:
         return {

@@ -121,6 +121,13 @@ class GCompactConfig(ACTConfig):
             ``p / scale``).
         aux_reference_rotation_scale_deg: degrees per unit of the auxiliary rot6d target (L1 loss on
             ``rot6d / radians(scale)``, a rot6d entry moves by about the angle in radians).
+        aux_line_weight: weight of a training-only auxiliary loss for wiping: a second head of the
+            same kind regresses the marker line's vertices in the end-effector frame (target: the
+            pre-processor step ``equicontact/aux_line_target`` from ``observation.marker_line``, which
+            ``collect --task wipe --task-labels`` records, and ``observation.ee_pose_in_ref``), so that
+            the image features must locate the line. 0 (default): no head. A dataset without the line
+            trains with the loss off and one log line.
+        aux_line_scale: metres per unit of the auxiliary line target (L1 loss on the vertices / scale).
         wrist_localizer: folder of a wrist localizer (``lerobot-equicontact train-localizer``), or
             ``None`` (default). When set, the pre-processor gets the step
             ``equicontact_wrist_reference_refiner`` (``policies/gcompact/refiner.py``) with the
@@ -179,6 +186,9 @@ class GCompactConfig(ACTConfig):
     aux_reference_weight: float = 0.0
     aux_reference_position_scale: float = 0.005
     aux_reference_rotation_scale_deg: float = 5.0
+    # Training-only auxiliary line loss (wiping: the marker line in the EE frame; 0: off, no head).
+    aux_line_weight: float = 0.0
+    aux_line_scale: float = 0.01
     # Wrist-camera refinement of the reference frame at deployment (None: the given frame is used as is).
     wrist_localizer: str | None = None
     # Exponential moving average of the weights, saved in the checkpoints (0: off).
@@ -294,6 +304,8 @@ class GCompactConfig(ACTConfig):
         finite("aux_reference_weight", 0.0, "weight of the auxiliary reference-pose loss; 0 disables it")
         finite("aux_reference_position_scale", 0.0, "metres per unit of the auxiliary position target", strict=True)
         finite("aux_reference_rotation_scale_deg", 0.0, "degrees per unit of the auxiliary rotation target", strict=True)
+        finite("aux_line_weight", 0.0, "weight of the auxiliary marker-line loss; 0 disables it")
+        finite("aux_line_scale", 0.0, "metres per unit of the auxiliary line target", strict=True)
         finite("ema_decay", 0.0, "decay of the weight average; 0 disables it, e.g. 0.999", high=1.0)
         if self.temporal_ensemble_coeff is not None and not math.isfinite(self.temporal_ensemble_coeff):
             raise UserError(

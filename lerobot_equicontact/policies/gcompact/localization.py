@@ -7,6 +7,10 @@ numbers. Its target comes from the pre-processor step ``equicontact/aux_referenc
 (:mod:`lerobot_equicontact.processors.steps`), i.e. the recorded, noise-free reference of a
 simulated dataset. The loss is L1, like ACT's action loss, and is added to ACT's loss with
 ``aux_reference_weight``. Only ``forward`` (training/validation) runs it: deployment never does.
+
+The same head, with its own weights, regresses wiping's marker line in the end-effector frame
+(``--policy.aux_line_weight > 0``; target from ``equicontact/aux_line_target``): the line's vertices,
+whose order the images cannot tell, so the loss takes the better of the two orders.
 """
 
 from __future__ import annotations
@@ -25,13 +29,13 @@ AUX_TARGET_DIM = 9  # [p (3), rot6d (6)]
 class AuxReferenceHead(nn.Module):
     """``[(B, D, h, w)] * n_cameras -> (B, 9)``: the reference pose in the EE frame, scaled."""
 
-    def __init__(self, dim_model: int, n_cameras: int):
+    def __init__(self, dim_model: int, n_cameras: int, out_dim: int = AUX_TARGET_DIM):
         super().__init__()
         self.pool = nn.AdaptiveAvgPool2d(AUX_POOL)
         self.mlp = nn.Sequential(
             nn.Linear(n_cameras * dim_model * AUX_POOL * AUX_POOL, AUX_HIDDEN),
             nn.ReLU(),
-            nn.Linear(AUX_HIDDEN, AUX_TARGET_DIM),
+            nn.Linear(AUX_HIDDEN, out_dim),
         )
 
     def forward(self, feature_maps: list[Tensor]) -> Tensor:
@@ -53,3 +57,17 @@ def aux_reference_loss(pred: Tensor, target: Tensor, position_scale: float, rota
     with torch.no_grad():
         pos_err_mm = ((pred[:, :3] - t[:, :3]) * scale[:3]).norm(dim=1).mean() * 1000.0
     return loss, {"aux_reference_loss": loss.item(), "aux_position_err_mm": pos_err_mm.item()}
+
+
+def aux_line_loss(pred: Tensor, target: Tensor, scale: float) -> tuple[Tensor, dict]:
+    """L1 loss on the line's vertices ``(B, 3 n)`` in units of ``scale`` metres, per sample the better
+    of the given and the reversed vertex order; the mean vertex error in mm for the log."""
+    t = (target / scale).reshape(target.shape[0], -1, 3)
+    p = pred.reshape_as(t)
+    per_order = torch.stack([(p - t).abs().mean(dim=(1, 2)), (p - t.flip(1)).abs().mean(dim=(1, 2))])
+    best, order = per_order.min(dim=0)
+    loss = best.mean()
+    with torch.no_grad():
+        chosen = torch.where(order[:, None, None].bool(), t.flip(1), t)
+        err_mm = ((p - chosen).norm(dim=-1).mean() * scale * 1000.0)
+    return loss, {"aux_line_loss": loss.item(), "aux_line_err_mm": err_mm.item()}

@@ -44,11 +44,12 @@ from lerobot.policies.act.modeling_act import (
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import OBS_IMAGES, OBS_STATE
 
-from lerobot_equicontact.processors.steps import AUX_REFERENCE_TARGET, check_policy_inputs
+from lerobot_equicontact.datasets import schema
+from lerobot_equicontact.processors.steps import AUX_LINE_TARGET, AUX_REFERENCE_TARGET, check_policy_inputs
 
 from .configuration_gcompact import ONNX_BACKENDS, GCompactConfig
 from .ema import WeightAverage
-from .localization import AuxReferenceHead, aux_reference_loss
+from .localization import AuxReferenceHead, aux_line_loss, aux_reference_loss
 from .processor_gcompact import policy_input_shapes
 from .text import TaskTextEmbedder
 from .refiner import new_episode
@@ -89,9 +90,14 @@ class GCompact(ACT):
         # Training-only localization head (``aux_reference_weight > 0``): reads the projected image
         # feature maps, recorded by a forward hook while ``capturing_image_features`` is active.
         self.aux_reference_head = None
+        self.aux_line_head = None
         self._image_features: list[Tensor] | None = None
         if config.aux_reference_weight > 0:
             self.aux_reference_head = AuxReferenceHead(config.dim_model, len(config.cameras))
+        line = (config.input_features or {}).get(schema.label_key("marker_line"))
+        if config.aux_line_weight > 0 and line is not None:  # wiping: the line's (x, y) vertices -> [x, y, z] in the EE frame
+            self.aux_line_head = AuxReferenceHead(config.dim_model, len(config.cameras), line.shape[0] // 2 * 3)
+        if self.aux_reference_head is not None or self.aux_line_head is not None:
             self.encoder_img_feat_input_proj.register_forward_hook(self._record_image_features)
 
     def _record_image_features(self, module, inputs, output) -> None:
@@ -177,6 +183,7 @@ class GCompactPolicy(ACTPolicy):
         self._onnx = None  # the ONNX Runtime session of the ONNX backends, built lazily
         self._input_shapes = policy_input_shapes(config)
         self._aux_off_logged = False
+        self._aux_line_off_logged = False
         #: the averaged weights that checkpoints deploy (``ema_decay`` > 0), updated by :meth:`update`
         self.weight_average = WeightAverage(config.ema_decay, prefix="model.") if config.ema_decay > 0 else None
         self.reset()
@@ -315,9 +322,21 @@ class GCompactPolicy(ACTPolicy):
                     "training WITHOUT the auxiliary reference loss.", self.config.aux_reference_weight, AUX_REFERENCE_TARGET)
                 self._aux_off_logged = True
             aux = False
+        line_target = batch.get(AUX_LINE_TARGET)
+        aux_line = self.model.aux_line_head is not None and line_target is not None
+        if self.config.aux_line_weight > 0 and not aux_line and not self._aux_line_off_logged:
+            logger.warning(
+                "G-CompACT: --policy.aux_line_weight=%s but the dataset has no %s (record it with `collect --task "
+                "wipe --task-labels`) or the batch no '%s': training WITHOUT the auxiliary line loss.",
+                self.config.aux_line_weight, schema.label_key("marker_line"), AUX_LINE_TARGET)
+            self._aux_line_off_logged = True
         with self.model.conditioned_on(self.task_text_embedding(batch)), \
-                self.model.capturing_image_features(aux) as features:
+                self.model.capturing_image_features(aux or aux_line) as features:
             loss, loss_dict = super().forward(self._model_batch(batch))
+        if aux_line:
+            line_loss, line_dict = aux_line_loss(self.model.aux_line_head(features), line_target.to(loss), self.config.aux_line_scale)
+            loss = loss + self.config.aux_line_weight * line_loss
+            loss_dict.update(line_dict)
         if aux:
             pred = self.model.aux_reference_head(features)
             aux_loss, aux_dict = aux_reference_loss(pred, target.to(pred), self.config.aux_reference_position_scale,

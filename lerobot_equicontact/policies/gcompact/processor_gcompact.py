@@ -6,6 +6,7 @@ Pre-processor::
     -> equicontact/policy_input_check (state and camera shapes of ``input_features``, finite state)
     -> equicontact_wrist_reference_refiner (only if ``config.wrist_localizer``; deployment only)
     -> equicontact/aux_reference_target (only if ``config.aux_reference_weight > 0``)
+    -> equicontact/aux_line_target (only if ``config.aux_line_weight > 0``)
     -> equicontact/reference_noise (only if ``config.reference_noise``)
     -> device_processor -> normalizer_processor
     -> equicontact/normalized_noise (only if ``config.normalized_noise_std > 0``)
@@ -36,6 +37,7 @@ from lerobot.processor.factory import make_default_policy_processor_steps, make_
 
 from lerobot_equicontact.datasets import schema
 from lerobot_equicontact.processors.steps import (
+    AuxLineTargetStep,
     AuxReferenceTargetStep,
     FixedGainsStep,
     NormalizedNoiseStep,
@@ -88,6 +90,8 @@ def make_gcompact_pre_post_processors(
     if config.aux_reference_weight > 0:
         # Before the reference noise: the target is the recorded (clean) reference (training batches only).
         input_steps.append(AuxReferenceTargetStep(ee_pose_in_ref_key=schema.EE_POSE_IN_REF))
+    if config.aux_line_weight > 0:
+        input_steps.append(AuxLineTargetStep(ee_pose_in_ref_key=schema.EE_POSE_IN_REF))
     if config.reference_noise:
         input_steps.append(
             ReferenceNoiseStep(
