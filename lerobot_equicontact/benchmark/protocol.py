@@ -59,9 +59,10 @@ class Budget:
 #: What a budget's ``task_recipes`` may change (``temporal_ensemble_coeff``: the evaluation's, as
 #: ``lerobot-eval --policy.temporal_ensemble_coeff``; training does not use it; ``randomize_background``:
 #: the demonstrations', ``collect --randomize-background``; the evaluations keep the fixed table;
-#: ``platform_surface``: the scene's, for demonstrations and evaluations alike).
+#: ``platform_surface``: the scene's, for demonstrations and evaluations alike; ``aux_line_weight``: G-CompACT's
+#: ``--policy.aux_line_weight``, with ``collect --task-labels`` for its target; the CompACT baseline trains as before).
 TASK_RECIPE_KEYS = ("episodes", "train_steps", "lighting", "temporal_ensemble_coeff", "randomize_background",
-                    "platform_surface")
+                    "platform_surface", "aux_line_weight")
 #: ACT's temporal-ensembling coefficient (the paper's and ACT's 0.01: nearly uniform weights, the
 #: oldest slightly favoured), saved with every benchmark checkpoint.
 TEMPORAL_ENSEMBLE_COEFF = 0.01
@@ -79,8 +80,10 @@ SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist", "
 #: was in view), under the light that moves with the wrist cameras and with a plate around the board
 #: that moves with the platform, so the wrist cameras see the same scene on every pose: 20/20 on all
 #: five unseen poses at seed 0 (15-18 at seeds 1 and 2, the same instances failing on every pose),
-#: where the world light and the bare board left x90 or x135 at 13-14.
-WIPE_CPU_RECIPE = {"temporal_ensemble_coeff": -0.1, "lighting": "wrist", "platform_surface": True}
+#: where the world light and the bare board left x90 or x135 at 13-14. Since 2026-12-24 (docs/results.md
+#: "Wiping: finer image features and a line loss") G-CompACT also learns to locate the line: the auxiliary
+#: marker-line loss at weight 0.3 gave 20 x5, 20 x5 and 18/18/17/17/18 at seeds 0, 1, 2 (weight 1: 12-18).
+WIPE_CPU_RECIPE = {"temporal_ensemble_coeff": -0.1, "lighting": "wrist", "platform_surface": True, "aux_line_weight": 0.3}
 CPU_TASK_RECIPES = {"screw": SCREW_CPU_RECIPE, "wipe": WIPE_CPU_RECIPE}
 
 

@@ -203,7 +203,8 @@ def _task_recipe_lines(plan: Any) -> list[str]:
     names = {"episodes": "demonstrations", "train_steps": "training steps", "lighting": "lighting",
              "temporal_ensemble_coeff": "evaluation temporal-ensembling coefficient",
              "randomize_background": "demonstrations with a random table colour per episode",
-             "platform_surface": "a plate around the board that moves with it (demonstrations and evaluations)"}
+             "platform_surface": "a plate around the board that moves with it (demonstrations and evaluations)",
+             "aux_line_weight": "G-CompACT's auxiliary marker-line loss (demonstrations with the line recorded), weight"}
     lines = []
     for task in sorted({METHODS[r.method].task for r in plan.rows}):
         changes = getattr(plan, "task_recipes", {}).get(task)

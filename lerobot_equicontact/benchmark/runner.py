@@ -26,6 +26,7 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from ..datasets import schema
 from ..datasets.completeness import has_episodes
 from ..threads import stage_threads, thread_env
 from .stages import bin_path, format_command, gcompact_backend, read_episodes, run_timed
@@ -65,10 +66,10 @@ class Plan:
 
     def recipe(self, task: str) -> dict:
         """``{"episodes", "train_steps", "lighting", "temporal_ensemble_coeff", "randomize_background",
-        "platform_surface"}`` of the methods trained on ``task``'s demonstrations."""
+        "platform_surface", "aux_line_weight"}`` of the methods trained on ``task``'s demonstrations."""
         base = {"episodes": self.episodes, "train_steps": self.train_steps, "lighting": self.budget.lighting,
                 "temporal_ensemble_coeff": TEMPORAL_ENSEMBLE_COEFF, "randomize_background": False,
-                "platform_surface": False}
+                "platform_surface": False, "aux_line_weight": 0.0}
         return {**base, **self.task_recipes.get(task, {})}
 
 
@@ -239,9 +240,15 @@ def collect(plan: Plan, task: str = "insert") -> Path:
            "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed),
            *(["--lighting", r["lighting"]] if r["lighting"] != "world" else []),
            *(["--randomize-background"] if r["randomize_background"] else []),
-           *(["--platform-surface"] if r["platform_surface"] else [])]
+           *(["--platform-surface"] if r["platform_surface"] else []),
+           *(["--task-labels"] if r["aux_line_weight"] > 0 else [])]
     plan.commands.append(cmd)
-    if not has_episodes(world, r["episodes"]):  # absent, or kept short by a stopped collect
+    labels = ()
+    if r["aux_line_weight"] > 0:
+        from ..envs.tasks import get_task_class
+
+        labels = tuple(schema.label_key(k) for k in get_task_class(task).label_dims)
+    if not has_episodes(world, r["episodes"], labels):  # absent, kept short by a stopped collect, or without the labels
         shutil.rmtree(world, ignore_errors=True)
         for target in ("ee", "world_pose", "world_pose_wrench"):  # views of the old data
             shutil.rmtree(plan.out / "data" / f"{prefix}_{target}", ignore_errors=True)
@@ -287,6 +294,8 @@ def train_cmd(plan: Plan, method: Method, dataset: Path, train_dir: Path) -> lis
             cmd.append(f"--policy.task={method.task}")  # the task's prompt set (same 12/12 features)
         if not plan.budget.reference_noise:
             cmd.append("--policy.reference_noise=false")
+        if plan.recipe(method.task)["aux_line_weight"] > 0:  # G-CompACT only: ACT has no such head
+            cmd.append(f"--policy.aux_line_weight={plan.recipe(method.task)['aux_line_weight']}")
     cmd += [f"--policy.{k}={v}" for k, v in m.items()]
     steps = plan.recipe(method.task)["train_steps"]
     cmd += ["--policy.n_action_steps=1", f"--policy.temporal_ensemble_coeff={TEMPORAL_ENSEMBLE_COEFF}",

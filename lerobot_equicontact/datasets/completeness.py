@@ -8,10 +8,12 @@ import json
 from pathlib import Path
 
 
-def has_episodes(root: str | Path, episodes: int) -> bool:
-    """True if ``root`` holds a finalized LeRobot dataset with exactly ``episodes`` episodes."""
+def has_episodes(root: str | Path, episodes: int, features: tuple[str, ...] = ()) -> bool:
+    """True if ``root`` holds a finalized LeRobot dataset with exactly ``episodes`` episodes (and every
+    feature named in ``features``, e.g. a training label that an older collect did not record)."""
     info = Path(root) / "meta" / "info.json"
     try:
-        return int(json.loads(info.read_text()).get("total_episodes", -1)) == int(episodes)
+        meta = json.loads(info.read_text())
+        return int(meta.get("total_episodes", -1)) == int(episodes) and set(features) <= set(meta.get("features", {}))
     except (OSError, ValueError):
         return False

@@ -3,6 +3,7 @@ benchmark package stands below the CLI, and its outputs go where the report and 
 
 import csv
 import dataclasses
+import json
 import os
 import re
 import subprocess
@@ -58,27 +59,32 @@ def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_
     assert BUDGETS["small"].task_recipes["screw"] == {"episodes": 100, "train_steps": 3000, "lighting": "wrist",
                                                       "temporal_ensemble_coeff": -0.1}
     assert BUDGETS["small"].task_recipes["wipe"] == {"temporal_ensemble_coeff": -0.1, "lighting": "wrist",
-                                                     "platform_surface": True}
+                                                     "platform_surface": True, "aux_line_weight": 0.3}
     b = dataclasses.replace(BUDGETS["small"], task_recipes={"screw": {"episodes": 7, "train_steps": 9, "lighting": "wrist"},
                                                             "wipe": {"temporal_ensemble_coeff": -0.2,
                                                                      "randomize_background": True,
-                                                                     "platform_surface": True}})
+                                                                     "platform_surface": True,
+                                                                     "aux_line_weight": 0.5}})
     assert runner.task_recipes(b, episodes=None, train_steps=None, lighting=None) == b.task_recipes
     assert runner.task_recipes(b, episodes=5, train_steps=None, lighting="world") == {
         "screw": {"train_steps": 9},
-        "wipe": {"temporal_ensemble_coeff": -0.2, "randomize_background": True, "platform_surface": True}}
+        "wipe": {"temporal_ensemble_coeff": -0.2, "randomize_background": True, "platform_surface": True,
+                 "aux_line_weight": 0.5}}
     plan = runner.Plan(out=tmp_path, budget_name="small", budget=b, episodes=30, train_steps=1000, batch_size=8,
                        eval_episodes=20, force_episodes=0, rows=[], device="cpu", seed=0, eval_seed=1000,
                        log=tmp_path / "logs", task_recipes=runner.task_recipes(b))
-    off = {"randomize_background": False, "platform_surface": False}
+    off = {"randomize_background": False, "platform_surface": False, "aux_line_weight": 0.0}
     assert plan.recipe("screw") == {"episodes": 7, "train_steps": 9, "lighting": "wrist", "temporal_ensemble_coeff": 0.01, **off}
     assert plan.recipe("wipe") == {"episodes": 30, "train_steps": 1000, "lighting": "world", "temporal_ensemble_coeff": -0.2,
-                                   "randomize_background": True, "platform_surface": True}
+                                   "randomize_background": True, "platform_surface": True, "aux_line_weight": 0.5}
     assert plan.recipe("insert") == {"episodes": 30, "train_steps": 1000, "lighting": "world", "temporal_ensemble_coeff": 0.01, **off}
     for key, steps in (("equicontact_screw", 9), ("compact_screw", 9), ("equicontact_wipe", 1000), ("equicontact", 1000)):
         cmd = runner.train_cmd(plan, METHODS[key], tmp_path, tmp_path / key)
         assert f"--steps={steps}" in cmd and f"--save_freq={steps}" in cmd, key
         assert "--policy.temporal_ensemble_coeff=0.01" in cmd, key  # training saves the default; evaluation overrides it
+    for key in ("equicontact_wipe", "compact_wipe", "equicontact_screw", "equicontact"):  # the line loss: G-CompACT on wiping only
+        cmd = runner.train_cmd(plan, METHODS[key], tmp_path, tmp_path / key)
+        assert ("--policy.aux_line_weight=0.5" in cmd) == (key == "equicontact_wipe"), key
     for row in ROWS:
         if row.key in ("equicontact_screw", "equicontact_wipe", "equicontact_gt"):
             cmd = runner.eval_cmd(plan, row, tmp_path, tmp_path / "e")
@@ -97,6 +103,24 @@ def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_
     assert wipe[wipe.index("--episodes") + 1] == "30" and "--lighting" not in wipe
     assert "--randomize-background" in wipe and "--randomize-background" not in screw
     assert "--platform-surface" in wipe and "--platform-surface" not in screw
+    assert "--task-labels" in wipe and "--task-labels" not in screw  # the line loss's target
+    # a kept wiping dataset without the line (an older collect) is collected again; one with it is reused
+    from lerobot_equicontact.datasets.completeness import has_episodes
+
+    world = tmp_path / "data" / "wipe_world"
+    (world / "meta").mkdir(parents=True)
+    info = {"total_episodes": 30, "features": {"observation.state": {}}}
+    (world / "meta" / "info.json").write_text(json.dumps(info))
+    assert has_episodes(world, 30) and not has_episodes(world, 30, ("observation.marker_line",))
+    calls.clear()
+    runner.collect(plan, "wipe")
+    assert len(calls) == 1
+    (world / "meta").mkdir(parents=True)
+    info["features"]["observation.marker_line"] = {}
+    (world / "meta" / "info.json").write_text(json.dumps(info))
+    calls.clear()
+    runner.collect(plan, "wipe")
+    assert calls == []
 
 
 def test_select_rows_keeps_the_order_asked_and_refuses_unknown_ids():
