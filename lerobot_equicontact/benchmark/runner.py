@@ -153,7 +153,8 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
         wanted = {k: v for k, v in FORCE_ROWS.items() if v[1] in ckpts}
         t, c = time.perf_counter(), time.process_time()
         cached = out / "force_profile" / "profiles.json"
-        if not cached.exists():
+        fp_stamp = {"checkpoints": {k: _checkpoint_version(ckpts[m]) for k, (_, m, _) in sorted(wanted.items())}}
+        if not _kept(cached.parent, cached, fp_stamp):
             cmd_note = f"in-process rollouts ({plan.force_episodes} per method, seeds {plan.eval_seed}..)"
             print(f"\nForce profiles: {cmd_note}", flush=True)
             profiles = force_profiles(
@@ -166,6 +167,7 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
             )
             cached.parent.mkdir(parents=True, exist_ok=True)
             cached.write_text(json.dumps(profiles))
+            _write_stamp(cached.parent, fp_stamp)
             plan.timings["force_profile"] = {"wall_s": round(time.perf_counter() - t, 1),
                                              "cpu_s": round(time.process_time() - c, 1)}
             save_timings()
@@ -305,13 +307,44 @@ def train_cmd(plan: Plan, method: Method, dataset: Path, train_dir: Path) -> lis
     return cmd
 
 
+#: the command a kept training or evaluation came from (written after the stage): a resumed run reuses
+#: the output only if the command is the same; outputs of before this stamp existed are reused as they are
+STAMP = "benchmark_stage.json"
+
+
+def _kept(out_dir: Path, done: Path, stamp: dict) -> bool:
+    """``done`` exists and ``out_dir``'s stamp (if any) matches ``stamp``."""
+    if not done.exists():
+        return False
+    try:
+        return json.loads((out_dir / STAMP).read_text()) == stamp
+    except FileNotFoundError:
+        return True
+    except (OSError, ValueError):
+        return False
+
+
+def _write_stamp(out_dir: Path, stamp: dict) -> None:
+    (out_dir / STAMP).write_text(json.dumps(stamp, indent=1))
+
+
+def _checkpoint_version(ckpt: Path) -> int:
+    """The checkpoint's weights file's mtime (ns): an evaluation of an older training is not reused."""
+    try:
+        return (ckpt / "model.safetensors").stat().st_mtime_ns
+    except OSError:
+        return 0
+
+
 def train(plan: Plan, method: Method, dataset: Path) -> Path:
     train_dir = plan.out / "train" / method.key
     ckpt = train_dir / "checkpoints" / "last" / "pretrained_model"
     cmd = train_cmd(plan, method, dataset, train_dir)
-    if not ckpt.exists():
+    stamp = {"cmd": [str(a) for a in cmd]}
+    if not _kept(train_dir, ckpt, stamp):  # absent, or trained by another command (e.g. an older recipe)
         shutil.rmtree(train_dir, ignore_errors=True)
         stage(plan, f"train {method.key}", cmd)
+        _write_stamp(train_dir, stamp)
     return ckpt
 
 
@@ -415,7 +448,9 @@ def eval_cmd(plan: Plan, row: Row, ckpt: Path, eval_dir: Path) -> list[str]:
 def evaluate(plan: Plan, row: Row, ckpt: Path) -> Path:
     eval_dir = plan.out / "eval" / f"{row.key}__{row.scenario}"
     cmd = eval_cmd(plan, row, ckpt, eval_dir)
-    if not (eval_dir / "eval_info.json").exists():
+    stamp = {"cmd": [str(a) for a in cmd], "checkpoint": _checkpoint_version(ckpt)}
+    if not _kept(eval_dir, eval_dir / "eval_info.json", stamp):
         shutil.rmtree(eval_dir, ignore_errors=True)
         stage(plan, f"eval {row.id}", cmd)
+        _write_stamp(eval_dir, stamp)
     return eval_dir

@@ -273,3 +273,44 @@ def test_the_default_results_dir_is_the_repositorys_results_folder():
         rows = list(csv.DictReader(f))
     known = {(r.key, r.scenario) for r in ROWS}
     assert rows and {(r["row"], r["scenario"]) for r in rows} <= known
+
+
+def test_a_resumed_run_reuses_a_stage_only_if_its_command_is_the_same(tmp_path, monkeypatch):
+    """A kept training is reused when its stamp holds the same command (or when it has no stamp: outputs
+    of before the stamp); a training by another command (e.g. an older recipe) runs again, and an
+    evaluation of an older checkpoint runs again."""
+    from lerobot_equicontact.benchmark import runner
+
+    b = BUDGETS["small"]
+    plan = runner.Plan(out=tmp_path, budget_name="small", budget=b, episodes=30, train_steps=1000, batch_size=8,
+                       eval_episodes=20, force_episodes=0, rows=[], device="cpu", seed=0, eval_seed=1000,
+                       log=tmp_path / "logs", task_recipes=runner.task_recipes(b))
+    calls = []
+
+    def fake_stage(plan, name, cmd, fn=None):
+        calls.append(name)
+        if name.startswith("train"):
+            ckpt = tmp_path / "train" / "equicontact_wipe" / "checkpoints" / "last" / "pretrained_model"
+            ckpt.mkdir(parents=True, exist_ok=True)
+            (ckpt / "model.safetensors").write_bytes(os.urandom(8))
+        else:
+            d = Path(cmd[-1].split("=", 1)[1])
+            d.mkdir(parents=True, exist_ok=True)
+            (d / "eval_info.json").write_text("{}")
+
+    monkeypatch.setattr(runner, "stage", fake_stage)
+    method, row = METHODS["equicontact_wipe"], next(r for r in ROWS if r.key == "equicontact_wipe")
+    ckpt = runner.train(plan, method, tmp_path)
+    runner.evaluate(plan, row, ckpt)
+    assert calls == ["train equicontact_wipe", f"eval {row.id}"]
+    runner.train(plan, method, tmp_path), runner.evaluate(plan, row, ckpt)  # same commands: both reused
+    assert len(calls) == 2
+    plan.task_recipes = {"wipe": {**b.task_recipes["wipe"], "aux_line_weight": 0.5}}  # another recipe
+    ckpt = runner.train(plan, method, tmp_path)
+    assert calls[2:] == ["train equicontact_wipe"]
+    runner.evaluate(plan, row, ckpt)  # its checkpoint is not the one it evaluated
+    assert calls[3:] == [f"eval {row.id}"]
+    (tmp_path / "train" / "equicontact_wipe" / runner.STAMP).unlink()  # an output of before the stamp: kept
+    plan.task_recipes = runner.task_recipes(b)
+    runner.train(plan, method, tmp_path)
+    assert len(calls) == 4
