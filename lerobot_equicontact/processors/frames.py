@@ -171,7 +171,8 @@ def reference_points_in_ee(ee_pose_in_ref9: Any, points: Any) -> Any:
     (``g^-1 g_ref p``), from ``ee_pose_in_ref = g_ref^-1 g`` (``(..., 9)``): the target of G-CompACT's
     auxiliary line head (wiping's marker line, recorded in the board frame)."""
     h = world_pose_to_matrix(ee_pose_in_ref9, "observation.ee_pose_in_ref ([p, rot6d])")
-    return (points - h[..., None, :3, 3]) @ h[..., :3, :3]  # row-wise R^T (p - t)
+    with geo.checks_disabled():
+        return geo.transform_points(geo.se3_inverse(h), points)
 
 
 def sample_reference_noise(

@@ -487,6 +487,50 @@ class ReferenceNoiseStep(_TrainingNoiseStep):
         }
 
 
+class _TrainingTargetStep(ProcessorStep):
+    """Base of the auxiliary-target steps: on training/validation transitions (those with an action)
+    that carry every key of :meth:`input_keys`, writes ``target_key`` = :meth:`target` of the
+    observation; deployment observations, and batches without the inputs (the policy logs once that
+    its auxiliary loss is off), pass through untouched. The target is not an input feature, so the
+    normalizer leaves it as it is."""
+
+    target_key: str
+
+    def input_keys(self) -> tuple[str, ...]:
+        raise NotImplementedError
+
+    def target(self, obs: dict) -> torch.Tensor:
+        raise NotImplementedError
+
+    def __call__(self, transition: dict) -> dict:
+        if not _TrainingNoiseStep._is_training(transition):
+            return transition
+        obs = transition[TransitionKey.OBSERVATION]
+        if any(k not in obs for k in self.input_keys()):
+            return transition
+        new = dict(transition)
+        new[TransitionKey.OBSERVATION] = {**obs, self.target_key: self.target(obs)}
+        return new
+
+    def _batched(self, obs: dict, key: str) -> torch.Tensor:
+        x = _as_tensor(obs[key]).float()
+        return x.unsqueeze(0) if x.ndim == 1 else x
+
+    def _ee_pose_in_ref(self, obs: dict, key: str) -> torch.Tensor:
+        h = self._batched(obs, key)
+        if h.shape[-1] != schema.WORLD_POSE_DIM:
+            raise ValueError(
+                f"{self._name}: '{key}' has shape {tuple(h.shape)}, expected (..., {schema.WORLD_POSE_DIM}) "
+                "(one [p, rot6d] pose per sample, as lerobot-equicontact convert writes it)."
+            )
+        return h
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
 #: batch key of G-CompACT's auxiliary localization target, written by :class:`AuxReferenceTargetStep`
 #: (training batches only; not a dataset feature)
 AUX_REFERENCE_TARGET = "observation.aux_reference_target"
@@ -494,7 +538,7 @@ AUX_REFERENCE_TARGET = "observation.aux_reference_target"
 
 @ProcessorStepRegistry.register("equicontact/aux_reference_target")
 @dataclass(kw_only=True)
-class AuxReferenceTargetStep(ProcessorStep):
+class AuxReferenceTargetStep(_TrainingTargetStep):
     """Training-time target of G-CompACT's auxiliary reference head: the recorded reference in the EE frame.
 
     Writes ``observation.aux_reference_target = pose_to_pos_rot6d(g^-1 g_ref)`` (9, metres and
@@ -503,38 +547,21 @@ class AuxReferenceTargetStep(ProcessorStep):
     GCEV of ``observation.state`` only), so with a ground-truth dataset (``collect``'s default
     provider) the target is the true hole pose while the policy's GCEV input is noisy. Like the noise
     steps it acts only on transitions that carry an action (training/validation batches);
-    deployment observations pass through untouched, so ``select_action`` needs nothing extra. The
-    key is not an input feature, so the normalizer leaves it as it is.
+    deployment observations pass through untouched, so ``select_action`` needs nothing extra.
     """
 
     ee_pose_in_ref_key: str = schema.EE_POSE_IN_REF
     target_key: str = AUX_REFERENCE_TARGET
+    _name = "equicontact/aux_reference_target"
 
-    def __call__(self, transition: dict) -> dict:
-        if not _TrainingNoiseStep._is_training(transition):
-            return transition
-        obs = transition[TransitionKey.OBSERVATION]
-        if self.ee_pose_in_ref_key not in obs:
-            return transition  # the policy logs once that its auxiliary loss is off
-        h = _as_tensor(obs[self.ee_pose_in_ref_key])
-        if h.ndim == 1:
-            h = h.unsqueeze(0)
-        if h.shape[-1] != schema.WORLD_POSE_DIM:
-            raise ValueError(
-                f"equicontact/aux_reference_target: '{self.ee_pose_in_ref_key}' has shape {tuple(h.shape)}, expected "
-                f"(..., {schema.WORLD_POSE_DIM}) (one [p, rot6d] pose per sample, as lerobot-equicontact convert writes it)."
-            )
-        new = dict(transition)
-        new[TransitionKey.OBSERVATION] = {**obs, self.target_key: frames.reference_in_ee(h.float())}
-        return new
+    def input_keys(self) -> tuple[str, ...]:
+        return (self.ee_pose_in_ref_key,)
+
+    def target(self, obs: dict) -> torch.Tensor:
+        return frames.reference_in_ee(self._ee_pose_in_ref(obs, self.ee_pose_in_ref_key))
 
     def get_config(self) -> dict[str, Any]:
         return {"ee_pose_in_ref_key": self.ee_pose_in_ref_key, "target_key": self.target_key}
-
-    def transform_features(
-        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
-    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        return features
 
 
 #: batch key of G-CompACT's auxiliary line target, written by :class:`AuxLineTargetStep` (training only)
@@ -543,48 +570,35 @@ AUX_LINE_TARGET = "observation.aux_line_target"
 
 @ProcessorStepRegistry.register("equicontact/aux_line_target")
 @dataclass(kw_only=True)
-class AuxLineTargetStep(ProcessorStep):
+class AuxLineTargetStep(_TrainingTargetStep):
     """Training-time target of G-CompACT's auxiliary line head: wiping's marker line seen from the EE.
 
     Writes ``observation.aux_line_target`` (``3 * n`` numbers: the ``n`` vertices ``[x, y, z]`` in the
     end-effector frame, m) from ``observation.marker_line`` (``2 * n``: the vertices in the board
     frame, the task's reference frame, as ``collect --task-labels`` records them) and
     ``observation.ee_pose_in_ref`` (:func:`frames.reference_points_in_ee`). Training and validation
-    transitions only (those with an action), like :class:`AuxReferenceTargetStep`; the key is not an
-    input feature, so the normalizer leaves it as it is, and deployment needs no line.
+    transitions only, like :class:`AuxReferenceTargetStep`; deployment needs no line.
     """
 
     line_key: str = schema.label_key("marker_line")
     ee_pose_in_ref_key: str = schema.EE_POSE_IN_REF
     target_key: str = AUX_LINE_TARGET
+    _name = "equicontact/aux_line_target"
 
-    def __call__(self, transition: dict) -> dict:
-        if not _TrainingNoiseStep._is_training(transition):
-            return transition
-        obs = transition[TransitionKey.OBSERVATION]
-        if self.line_key not in obs or self.ee_pose_in_ref_key not in obs:
-            return transition  # the policy logs once that its auxiliary loss is off
-        h = _as_tensor(obs[self.ee_pose_in_ref_key]).float()
-        line = _as_tensor(obs[self.line_key]).float()
-        if h.ndim == 1:
-            h, line = h.unsqueeze(0), line.unsqueeze(0)
-        if line.shape[-1] % 2 or h.shape[-1] != schema.WORLD_POSE_DIM:
-            raise ValueError(f"equicontact/aux_line_target: '{self.line_key}' {tuple(line.shape)} must hold (x, y) vertex "
-                             f"pairs and '{self.ee_pose_in_ref_key}' {tuple(h.shape)} one [p, rot6d] pose per sample.")
+    def input_keys(self) -> tuple[str, ...]:
+        return (self.line_key, self.ee_pose_in_ref_key)
+
+    def target(self, obs: dict) -> torch.Tensor:
+        h = self._ee_pose_in_ref(obs, self.ee_pose_in_ref_key)
+        line = self._batched(obs, self.line_key)
+        if line.shape[-1] % 2:
+            raise ValueError(f"{self._name}: '{self.line_key}' has shape {tuple(line.shape)}; expected (x, y) vertex pairs.")
         xy = line.reshape(*line.shape[:-1], -1, 2)
         points = torch.cat([xy, torch.zeros_like(xy[..., :1])], dim=-1)  # the board surface, z = 0
-        target = frames.reference_points_in_ee(h, points).flatten(-2)
-        new = dict(transition)
-        new[TransitionKey.OBSERVATION] = {**obs, self.target_key: target}
-        return new
+        return frames.reference_points_in_ee(h, points).flatten(-2)
 
     def get_config(self) -> dict[str, Any]:
         return {"line_key": self.line_key, "ee_pose_in_ref_key": self.ee_pose_in_ref_key, "target_key": self.target_key}
-
-    def transform_features(
-        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
-    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        return features
 
 
 @ProcessorStepRegistry.register("equicontact/normalized_noise")

@@ -24,7 +24,7 @@ from lerobot_equicontact.policies.gcompact.modeling_gcompact import GCompactPoli
 from lerobot_equicontact.policies.gcompact.processor_gcompact import make_gcompact_pre_post_processors
 from lerobot_equicontact.processors.steps import AUX_LINE_TARGET, AuxLineTargetStep
 
-from test_gcompact_aux_reference import CAMS, observation, random_ee_pose_in_ref, stats, tiny_config, training_batch
+from test_gcompact_aux_reference import fit, observation, random_ee_pose_in_ref, stats, tiny_config, training_batch
 
 torch.set_num_threads(1)
 LINE = schema.label_key("marker_line")
@@ -79,19 +79,8 @@ def test_the_line_head_trains_the_trunk_and_never_changes_the_actions():
     config = line_config()
     policy = GCompactPolicy(config)
     pre, _ = make_gcompact_pre_post_processors(config, stats())
-    opt = torch.optim.Adam(policy.parameters(), lr=1e-3)
-    policy.train()
-    batch = pre(line_batch(4, 5))
-    losses = []
-    for i in range(40):
-        loss, info = policy.forward(batch)
-        opt.zero_grad()
-        loss.backward()
-        if i == 0:
-            assert policy.model.aux_line_head.mlp[0].weight.grad.abs().sum() > 0
-            assert policy.model.backbone.trunk.body.conv1.weight.grad.abs().sum() > 0
-        opt.step()
-        losses.append(info["aux_line_loss"])
+    losses, info = fit(policy, pre(line_batch(4, 5)), 40, "aux_line_loss",
+                       ("model.aux_line_head.mlp.0.weight", "model.backbone.trunk.body.conv1.weight"))
     assert {"l1_loss", "aux_line_loss", "aux_line_err_mm"} <= info.keys()
     assert losses[-1] < 0.5 * losses[0]
     # deployment: no line, no ee_pose_in_ref; the same weights without the head act the same

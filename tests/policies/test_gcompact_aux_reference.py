@@ -81,6 +81,25 @@ def training_batch(batch_size=2, seed=0, ee_pose=True):
     return batch
 
 
+def fit(policy, batch, steps, loss_key, first_grads=()):
+    """``steps`` Adam steps on one batch; the named parameters must get a gradient at the first step.
+    Returns the logged ``loss_key`` per step and the last step's log."""
+    opt = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    policy.train()
+    losses = []
+    for i in range(steps):
+        loss, info = policy.forward(batch)
+        opt.zero_grad()
+        loss.backward()
+        if i == 0:
+            params = dict(policy.named_parameters())
+            for name in first_grads:
+                assert params[name].grad is not None and params[name].grad.abs().sum() > 0, name
+        opt.step()
+        losses.append(info[loss_key])
+    return losses, info
+
+
 def test_target_is_the_clean_reference_in_the_ee_frame_on_training_batches_only():
     h9 = random_ee_pose_in_ref(4, 1)
     step = AuxReferenceTargetStep()
@@ -108,19 +127,9 @@ def test_aux_path_trains_saves_reloads_and_acts_without_privileged_data(tmp_path
     config = tiny_config(aux_reference_weight=1.0)
     policy = GCompactPolicy(config)
     pre, post = make_gcompact_pre_post_processors(config, stats())
-    opt = torch.optim.Adam(policy.parameters(), lr=1e-3)
-    policy.train()
-    batch = pre(training_batch(4, 5))
-    losses = []
-    for _ in range(15):
-        loss, info = policy.forward(batch)
-        opt.zero_grad()
-        loss.backward()
-        if not losses:  # the aux loss reaches the head and, through the projection, the trunk
-            assert policy.model.aux_reference_head.mlp[0].weight.grad.abs().sum() > 0
-            assert policy.model.encoder_img_feat_input_proj.weight.grad.abs().sum() > 0
-        opt.step()
-        losses.append(info["aux_reference_loss"])
+    # the aux loss reaches the head and, through the projection, the trunk
+    losses, info = fit(policy, pre(training_batch(4, 5)), 15, "aux_reference_loss",
+                       ("model.aux_reference_head.mlp.0.weight", "model.encoder_img_feat_input_proj.weight"))
     assert {"l1_loss", "aux_reference_loss", "aux_position_err_mm"} <= info.keys()
     assert losses[-1] < 0.5 * losses[0]
 
