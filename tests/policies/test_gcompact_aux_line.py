@@ -94,7 +94,7 @@ def test_the_line_head_trains_the_trunk_and_never_changes_the_actions():
     assert GCompactPolicy(tiny_config()).model.aux_line_head is None
 
 
-def test_collect_records_the_line_only_where_asked_and_refuses_a_task_without_labels(tmp_path):
+def test_collect_records_the_line_when_asked_and_refuses_a_task_without_labels(tmp_path):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from lerobot_equicontact.datasets.collect import collect_demonstrations
