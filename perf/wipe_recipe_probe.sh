@@ -10,7 +10,8 @@
 # weight average, TRAIN_ARGS=--policy.ema_decay=0.999); IMAGE_SIZE sets the wrist cameras' resolution
 # (default 64, the CPU budget's) for collect and evaluation; COLLECT_ARGS adds collect flags (e.g. the line
 # labels of the auxiliary line loss, COLLECT_ARGS=--task-labels TRAIN_ARGS=--policy.aux_line_weight=1); a
-# collect or training already in OUT is reused.
+# collect or training already in OUT is reused. EVAL_SEED (default 1000) evaluates on other episodes: its rows go
+# to OUT/eval_seed<EVAL_SEED>/<step>/<preset> (python perf/eval_table.py --first-seed EVAL_SEED ...).
 #
 #   perf/wipe_recipe_probe.sh outputs/wipe_100x3000_s0 0 100 3000 1000 flat_ood tilted_30
 set -euo pipefail
@@ -33,15 +34,18 @@ cd "$out"
   --policy.optimizer_lr_backbone=3e-05 --policy.n_action_steps=1 --policy.temporal_ensemble_coeff=0.01 \
   --steps="$steps" --batch_size=8 --num_workers=0 --save_freq="$save_freq" --log_freq=100 --seed="$seed" \
   --output_dir=train/equicontact_wipe --wandb.enable=false ${TRAIN_ARGS:-} > logs/train.log 2>&1
+eval_seed=${EVAL_SEED:-1000}
+eval_root=eval
+[ "$eval_seed" = 1000 ] || eval_root=eval_seed$eval_seed
 for preset in "$@"; do
   for ckpt in train/equicontact_wipe/checkpoints/[0-9]*; do
     step=$((10#$(basename "$ckpt")))
-    row=eval/$step/$preset
+    row=$eval_root/$step/$preset
     [ -f "$row/eval_info.json" ] && continue
     lerobot-eval --policy.path="$ckpt/pretrained_model" --policy.device=cpu --policy.inference_backend=onnxruntime \
       --policy.temporal_ensemble_coeff=-0.1 --env.type=equicontact_pih --env.preset="$preset" \
       --env.embodiment=floating --env.image_size="$size" --env.clip_actions=true --env.lighting=wrist \
       --env.platform_surface=true --env.policy_frame=ee --env.reference=ground_truth --env.task=wipe \
-      --eval.n_episodes=20 --eval.batch_size=1 --seed=1000 --output_dir="$row" > "logs/eval_${step}_$preset.log" 2>&1
+      --eval.n_episodes=20 --eval.batch_size=1 --seed="$eval_seed" --output_dir="$row" > "logs/${eval_root}_${step}_$preset.log" 2>&1
   done
 done
