@@ -72,8 +72,11 @@ TEMPORAL_ENSEMBLE_COEFF = 0.01
 #: evaluated with the newest chunk predictions weighted most, as wiping (docs/results.md "Screwing: the
 #: rotation stops short"; with 0.01 the executed action averages a chunk's predictions made up to 1 s ago):
 #: 20/20/20/15/16, 20 x5 and 19/20/20/20/19 on the five unseen poses at seeds 0, 1, 2 on the 2026-12-24 VM,
-#: against 76, 77 and 82 of 100 with 0.01 on the same checkpoints.
-SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist", "temporal_ensemble_coeff": -0.1}
+#: against 76, 77 and 82 of 100 with 0.01 on the same checkpoints. Since 2026-12-24 (docs/results.md
+#: "Screwing with the platform surface") with wiping's plate around the board, so the wrist cameras see the
+#: same scene on every pose: 20/20/20/19/20, 19/20/20/19/20 and 20 x5 (seed 0's x90: 19 instead of 15).
+SCREW_CPU_RECIPE = {"episodes": 100, "train_steps": 3000, "lighting": "wrist", "temporal_ensemble_coeff": -0.1,
+                    "platform_surface": True}
 #: Wiping on the CPU budget (issue #15, docs/results.md "Wiping with a platform surface under the wrist
 #: light"): evaluated with the newest chunk predictions weighted most (w_i = exp(0.1 i), i = 0 the
 #: oldest; with 0.01 the executed action averages predictions made up to 1 s ago, before the ink ahead

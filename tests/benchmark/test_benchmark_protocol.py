@@ -57,7 +57,7 @@ def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_
         for task, recipe in budget.task_recipes.items():
             assert task in protocol.TASK_DATA and recipe and set(recipe) <= set(protocol.TASK_RECIPE_KEYS)
     assert BUDGETS["small"].task_recipes["screw"] == {"episodes": 100, "train_steps": 3000, "lighting": "wrist",
-                                                      "temporal_ensemble_coeff": -0.1}
+                                                      "temporal_ensemble_coeff": -0.1, "platform_surface": True}
     assert BUDGETS["small"].task_recipes["wipe"] == {"temporal_ensemble_coeff": -0.1, "lighting": "wrist",
                                                      "platform_surface": True, "aux_line_weight": 0.3}
     b = dataclasses.replace(BUDGETS["small"], task_recipes={"screw": {"episodes": 7, "train_steps": 9, "lighting": "wrist"},
