@@ -20,7 +20,10 @@ Measured, each as the median over the timed repetitions, policies interleaved to
   AVX512-BF16/AMX; the printed action difference shows its cost in accuracy), and with
   ``inference_backend="onnxruntime"`` (the network run by ONNX Runtime, ``onnx_runtime.py``) and
   ``"onnxruntime_int8"`` (the same graph, matmuls dynamically quantized to int8);
-* the ResNet-18 trunk alone on the two cameras, to show where the time goes.
+* the ResNet-18 trunk alone on the two cameras, to show where the time goes;
+* with ``--amp``, both training steps again under bf16 autocast, on fresh copies of the two policies:
+  what ``lerobot-train --policy.use_amp=true`` runs on a CPU (Accelerate's ``mixed_precision="bf16"``).
+  It pays off only on CPUs with native BF16 (``grep -o avx512_bf16 /proc/cpuinfo``).
 
 Prints a Markdown table; ratios are G-CompACT / ACT from this run.
 """
@@ -81,9 +84,12 @@ def timed(fn) -> tuple[float, float]:
     return time.perf_counter() - t, time.process_time() - c
 
 
-def train_step_fn(policy, optimizer, data):
+def train_step_fn(policy, optimizer, data, amp: bool = False):
+    """One training step; ``amp``: the forward under bf16 autocast, as ``lerobot-train --policy.use_amp=true``
+    runs it on a CPU (Accelerate's ``mixed_precision="bf16"``: ``torch.autocast("cpu", torch.bfloat16)``)."""
     def step():
-        loss, _ = policy.forward(data)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=amp):
+            loss, _ = policy.forward(data)
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
@@ -103,6 +109,8 @@ def main() -> None:
     parser.add_argument("--dim-feedforward", type=int, default=3200, help="ACT default 3200")
     parser.add_argument("--n-encoder-layers", type=int, default=4, help="ACT default 4")
     parser.add_argument("--skip-train", action="store_true", help="time inference only")
+    parser.add_argument("--amp", action="store_true", help="also time both training steps under bf16 autocast "
+                        "(lerobot-train --policy.use_amp=true on a CPU)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     sizes = dict(dim_model=args.dim_model, dim_feedforward=args.dim_feedforward, n_encoder_layers=args.n_encoder_layers)
@@ -112,6 +120,8 @@ def main() -> None:
     gc_act_paths.model.batch_cameras = False
     train_data = batch(args.batch_size, args.image_size, args.chunk, with_action=True)
     policies = {"act": act, "gcompact": gc, "gcompact on ACT's paths": gc_act_paths}
+    if args.amp:  # separate copies: the timed steps change the weights
+        policies["act (amp)"], policies["gcompact (amp)"] = make_policies(args.image_size, args.chunk, **sizes)
     steps = {}
     for name, policy in policies.items():
         policy.train()
@@ -119,7 +129,7 @@ def main() -> None:
         if name == "gcompact on ACT's paths":
             preset = ACTConfig.get_optimizer_preset(policy.config)
         optimizer = preset.build(policy.get_optim_params())
-        steps[name] = train_step_fn(policy, optimizer, train_data)
+        steps[name] = train_step_fn(policy, optimizer, train_data, amp=name.endswith("(amp)"))
         if not args.skip_train:
             steps[name]()  # warm-up
     nan = (float("nan"), float("nan"))
@@ -195,6 +205,9 @@ def main() -> None:
 
     row(f"training step (batch {args.batch_size})", "act", "gcompact")
     row(f"training step, G-CompACT on ACT's paths (per-camera trunk, adamw)", "act", "gcompact on ACT's paths")
+    if args.amp:
+        row("training step, both under bf16 autocast (use_amp)", "act (amp)", "gcompact (amp)")
+        row("training step, G-CompACT under bf16 autocast vs ACT in fp32", "act", "gcompact (amp)")
     row("prediction at batch 1 (ACT: a chunk; G-CompACT: select_action with ensembling)", "act chunk", "gcompact step")
     row("G-CompACT step after optimize_for_inference()", "act chunk", "gcompact step (optimized)")
     row("G-CompACT step, optimize_for_inference() + bf16 autocast", "act chunk", "gcompact step (optimized, bf16)")
@@ -205,6 +218,10 @@ def main() -> None:
         ratio = {k: wall["act"] / wall[k] for k in ("gcompact", "gcompact on ACT's paths")}
         print(f"\ntraining samples/s vs ACT (wall): G-CompACT {ratio['gcompact']:.2f}x, on ACT's paths "
               f"{ratio["gcompact on ACT's paths"]:.2f}x")
+        if args.amp:
+            print(f"under bf16 autocast: G-CompACT {wall['act (amp)'] / wall['gcompact (amp)']:.2f}x ACT's (amp), "
+                  f"{wall['act'] / wall['gcompact (amp)']:.2f}x ACT's in fp32; ACT amp / fp32 "
+                  f"{wall['act'] / wall['act (amp)']:.2f}x")
     print(f"\nmax |action difference| vs plain (normalized units): optimized {max_diff:.2e}, "
           f"optimized + bf16 {bf16_diff:.2e}, onnxruntime {ort_diff:.2e}, onnxruntime_int8 {int8_diff:.2e}")
 

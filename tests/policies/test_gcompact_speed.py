@@ -105,6 +105,44 @@ def test_onnxruntime_backend_gives_the_torch_actions_and_follows_the_weights(tmp
     assert torch.allclose(reloaded.predict_action_chunk(obs), expected + 1.0, atol=1e-4)
 
 
+def test_onnxruntime_backend_first_called_under_bf16_autocast_gives_the_fp32_actions():
+    """``lerobot-eval`` runs a ``--policy.use_amp=true`` checkpoint under ``torch.autocast`` (bf16 on a
+    CPU): the graph is exported in fp32 all the same (traced there, ONNX Runtime rejected its bf16 casts)."""
+    pytest.importorskip("onnxruntime")
+    policy = make_policy()
+    policy.eval()
+    obs = observation(batch_size=1)
+    expected = policy.predict_action_chunk(obs)
+    policy.config.inference_backend = "onnxruntime"
+    with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16):
+        got = policy.predict_action_chunk(obs)
+    assert got.dtype == torch.float32 and torch.allclose(got, expected, atol=1e-4)
+
+
+def test_a_training_step_under_bf16_autocast_is_the_fp32_step_to_bf16_precision():
+    """``lerobot-train --policy.use_amp=true`` on a CPU: the forward under bf16 autocast (Accelerate's
+    ``mixed_precision="bf16"``). The loss and the gradients match fp32 to bf16's precision; the weights
+    and their gradients stay fp32, and every parameter that trains in fp32 gets a gradient."""
+    batch = training_batch(batch_size=3)
+    results = {}
+    for amp in (False, True):
+        policy = make_policy()
+        policy.train()
+        torch.manual_seed(7)  # the CVAE's reparameterisation noise
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=amp):
+            loss, _ = policy.forward(batch)
+        loss.backward()
+        results[amp] = (loss.detach().float(), _grads(policy))
+    (l32, g32), (l16, g16) = results[False], results[True]
+    assert torch.isfinite(l16) and torch.allclose(l16, l32, rtol=0.05)
+    assert g16.keys() == g32.keys() and any(k.startswith("model.backbone.trunk") for k in g16)
+    for k in g16:
+        assert g16[k].dtype == torch.float32 and torch.isfinite(g16[k]).all(), k
+    flat32 = torch.cat([g.flatten() for g in g32.values()])
+    flat16 = torch.cat([g16[k].flatten() for k in g32])
+    assert torch.nn.functional.cosine_similarity(flat32, flat16, dim=0) > 0.99
+
+
 def test_bad_inference_backend_is_one_line():
     with pytest.raises(UserError, match="inference_backend must be one of"):
         tiny_config(inference_backend="tensorrt")

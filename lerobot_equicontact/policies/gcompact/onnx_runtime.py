@@ -58,11 +58,13 @@ def export_onnx(graph: InferenceGraph, state: Tensor, images: list[Tensor]) -> b
     """The ONNX model of ``graph`` traced on these example inputs, batch dimension dynamic.
 
     Uses PyTorch's TorchScript-based exporter: it traces in seconds (the dynamo exporter took 30 s
-    and specialised the batch size of the example); its deprecation warnings are silenced.
+    and specialised the batch size of the example); its deprecation warnings are silenced. Traced with
+    autocast off: ``lerobot-eval`` runs a ``--policy.use_amp=true`` checkpoint under bf16 autocast, and a
+    graph traced there has bf16 casts that ONNX Runtime's CPU convolutions reject.
     """
     names = ["state", *[f"image_{i}" for i in range(len(images))]]
     buffer = io.BytesIO()
-    with warnings.catch_warnings(), torch.no_grad():
+    with warnings.catch_warnings(), torch.no_grad(), torch.autocast("cpu", enabled=False):
         warnings.simplefilter("ignore")
         torch.onnx.export(graph, (state, *images), buffer, input_names=names, output_names=["chunk"],
                           dynamic_axes={n: {0: "batch"} for n in [*names, "chunk"]}, dynamo=False,
