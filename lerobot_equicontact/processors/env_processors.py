@@ -26,6 +26,7 @@ from lerobot.processor.pipeline import ProcessorStep, ProcessorStepRegistry
 
 from ..datasets import schema
 from .frames import ActionConvention, require_per_step
+from .precision import full_precision
 from .steps import EEToWorldActionStep, WorldToEEObservationStep
 
 
@@ -95,6 +96,7 @@ class WorldWrenchStateStep(ProcessorStep):
     state_key: str = schema.STATE
     wrench_key: str = schema.WRENCH
 
+    @full_precision
     def __call__(self, transition: dict) -> dict:
         obs = transition.get(TransitionKey.OBSERVATION)
         if obs is None:

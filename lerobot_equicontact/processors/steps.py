@@ -39,6 +39,7 @@ from ..datasets import schema
 from ..errors import UserError
 from . import frames
 from .frames import ActionConvention, ActionConventionError
+from .precision import at_least_float32, full_precision
 
 #: Complementary-data key under which the observation step leaves the world pose it consumed.
 WORLD_POSE_KEY = "equicontact.world_pose"
@@ -46,7 +47,7 @@ WORLD_POSE_KEY = "equicontact.world_pose"
 
 def _as_tensor(x: Any) -> torch.Tensor:
     if isinstance(x, torch.Tensor):
-        return x
+        return at_least_float32(x)
     return torch.as_tensor(np.asarray(x, dtype=np.float32))
 
 
@@ -84,6 +85,7 @@ class WorldToEEObservationStep(ProcessorStep):
     ee_pose_in_ref_key: str | None = schema.EE_POSE_IN_REF
     _last_world_pose: torch.Tensor | None = field(default=None, init=False, repr=False)
 
+    @full_precision
     def __call__(self, transition: dict) -> dict:
         obs = transition.get(TransitionKey.OBSERVATION)
         if obs is None:
@@ -156,6 +158,7 @@ class WorldToEEActionStep(ProcessorStep):
     def __post_init__(self) -> None:
         self.convention = ActionConvention(self.convention).value
 
+    @full_precision
     def __call__(self, transition: dict) -> dict:
         action = transition.get(TransitionKey.ACTION)
         if action is None:
@@ -249,6 +252,7 @@ class EEToWorldActionStep(ProcessorStep):
             return action, None
         return action[..., : schema.EE_ACTION_DIM], action[..., schema.EE_ACTION_DIM :]
 
+    @full_precision
     def __call__(self, transition: dict) -> dict:
         action = transition.get(TransitionKey.ACTION)
         if action is None:
@@ -382,6 +386,7 @@ class PolicyInputCheckStep(ProcessorStep):
         self.shapes = {k: [int(d) for d in v] for k, v in self.shapes.items()}
         self.finite_keys = list(self.finite_keys)
 
+    @full_precision
     def __call__(self, transition: dict) -> dict:
         obs = transition.get(TransitionKey.OBSERVATION)
         if obs is not None:
@@ -444,6 +449,7 @@ class ReferenceNoiseStep(_TrainingNoiseStep):
             )
         self.reset()
 
+    @full_precision
     def __call__(self, transition: dict) -> dict:
         if not self._is_training(transition):
             return transition
@@ -502,6 +508,7 @@ class _TrainingTargetStep(ProcessorStep):
     def target(self, obs: dict) -> torch.Tensor:
         raise NotImplementedError
 
+    @full_precision
     def __call__(self, transition: dict) -> dict:
         if not _TrainingNoiseStep._is_training(transition):
             return transition
@@ -625,6 +632,7 @@ class NormalizedNoiseStep(_TrainingNoiseStep):
             else torch.randn(x.shape, dtype=x.dtype)
         return x + self.std * noise.to(x.device)
 
+    @full_precision
     def __call__(self, transition: dict) -> dict:
         if not self._is_training(transition) or self.std == 0:
             return transition
@@ -661,6 +669,7 @@ class FixedGainsStep(ProcessorStep):
                 f"(Kp xyz, KR xyz), got {self.gains}; set them with --policy.fixed_gains."
             )
 
+    @full_precision
     def __call__(self, transition: dict) -> dict:
         action = transition.get(TransitionKey.ACTION)
         if action is None:

@@ -293,6 +293,34 @@ def test_action_only_postprocessor_uses_the_paired_observation_step(rng):
     np.testing.assert_allclose(out[:, 9:].numpy(), w["action"][:, 9:], rtol=1e-5)
 
 
+def test_steps_under_bf16_autocast_keep_the_geometry_in_float32(rng):
+    """``lerobot-eval`` runs a ``use_amp`` policy's processors under bf16 autocast and the policy's action
+    comes out in bf16: the frame conversions still run in float32 (in bf16 the GCEV's rotation would be
+    ~4e-3 off and a 1 m world position ~4 mm off), on the bf16 action's values."""
+    from lerobot.processor import PolicyProcessorPipeline
+
+    from lerobot_equicontact.processors import steps
+
+    batch, w = _torch_batch(rng)
+    obs = {k: v for k, v in batch.items() if k != "action"}
+    a12 = torch.tensor(frames.world_to_ee_action(w["state"], w["action"]), dtype=torch.float32)
+    a16 = a12.to(torch.bfloat16)
+    results = {}
+    for amp in (False, True):
+        obs_step = steps.WorldToEEObservationStep()
+        pre = PolicyProcessorPipeline(steps=[obs_step])
+        post = PolicyProcessorPipeline(steps=[steps.EEToWorldActionStep(observation_step=obs_step)])
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=amp):
+            state = pre(dict(obs))["observation.state"]
+            action = post({"action": a16 if amp else a16.float()})["action"]
+        results[amp] = state, action
+    (s32, act32), (s16, act16) = results[False], results[True]
+    assert s16.dtype == act16.dtype == torch.float32
+    torch.testing.assert_close(s16, s32, rtol=0, atol=1e-6)
+    torch.testing.assert_close(act16, act32, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(act16[:, :3].numpy(), w["action"][:, :3], atol=2e-2)  # the bf16 action's rounding only
+
+
 def test_steps_refuse_wrong_convention_use(rng):
     from lerobot.processor import PolicyProcessorPipeline
 
