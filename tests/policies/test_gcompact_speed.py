@@ -69,13 +69,20 @@ def test_fused_adamw_preset_is_adamw_and_resumes_from_its_config():
     assert json.loads(json.dumps({"type": preset.type}))["type"] in OptimizerConfig.get_known_choices()
 
 
-def test_onnxruntime_backend_gives_the_torch_actions_and_follows_the_weights(tmp_path):
+def _onnx_policy():
+    """An eval-mode policy switched to the onnxruntime backend (no session yet), an observation and
+    the PyTorch chunk for it."""
     pytest.importorskip("onnxruntime")
     policy = make_policy()
     policy.eval()
     obs = observation(batch_size=1)
     expected = policy.predict_action_chunk(obs)
     policy.config.inference_backend = "onnxruntime"
+    return policy, obs, expected
+
+
+def test_onnxruntime_backend_gives_the_torch_actions_and_follows_the_weights(tmp_path):
+    policy, obs, expected = _onnx_policy()
     got = policy.predict_action_chunk(obs)
     assert policy._onnx is not None and got.shape == expected.shape
     assert torch.allclose(got, expected, atol=1e-4)
@@ -108,12 +115,7 @@ def test_onnxruntime_backend_gives_the_torch_actions_and_follows_the_weights(tmp
 def test_onnxruntime_backend_first_called_under_bf16_autocast_gives_the_fp32_actions():
     """``lerobot-eval`` runs a ``--policy.use_amp=true`` checkpoint under ``torch.autocast`` (bf16 on a
     CPU): the graph is exported in fp32 all the same (traced there, ONNX Runtime rejected its bf16 casts)."""
-    pytest.importorskip("onnxruntime")
-    policy = make_policy()
-    policy.eval()
-    obs = observation(batch_size=1)
-    expected = policy.predict_action_chunk(obs)
-    policy.config.inference_backend = "onnxruntime"
+    policy, obs, expected = _onnx_policy()
     with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16):
         got = policy.predict_action_chunk(obs)
     assert got.dtype == torch.float32 and torch.allclose(got, expected, atol=1e-4)
