@@ -35,6 +35,10 @@ class Budget:
     lighting: str = "world"  # the env's lighting for demonstrations and evaluations (envs.scene.LIGHTINGS)
     force_episodes: int = 3
     eval_batch_size: int = 2
+    #: ``lerobot-eval --eval.use_async_envs``: one process per env (LeRobot's default) or all envs in the
+    #: evaluating process. The CPU budgets run their rows two at a time on two cores, so subprocess envs
+    #: would only compete with the other row; in-process envs keep one core per row.
+    eval_async_envs: bool = True
     #: G-CompACT's training-time reference-noise augmentation (the paper's +-20 mm, +-8 deg). Off in
     #: the CPU budgets: with wrist cameras trained from scratch for ~1000 steps the policy cannot
     #: localize the hole from vision, and with the noise on it scores 0 everywhere (docs/policy.md).
@@ -100,12 +104,18 @@ TINY_MODEL = {"dim_model": 32, "dim_feedforward": 64, "n_encoder_layers": 1, "n_
 BUDGETS: dict[str, Budget] = {
     "tiny": Budget(2, 2, 2, 1, 32, "floating", TINY_MODEL, episode_length=15, force_episodes=1, eval_batch_size=1,
                    reference_noise=False, edf_steps=2, edf_scenes=2, localizer_frames=12, localizer_steps=2, note="smoke test only: the numbers mean nothing"),
-    "small": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
+    # Two envs per evaluation (in-process): the policy predicts for both in one call. At batch 1 PyTorch
+    # runs 19 of ResNet-18's 20 convolutions on 64x64 images in its slow im2col kernel instead of
+    # oneDNN, which made a 300-step ACT episode cost 44 ms per step against 22 ms per env at batch 2
+    # (docs/benchmarks.md, "Two envs per evaluation").
+    "small": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=2,
+                    eval_async_envs=False,
                     reference_noise=False, tables=("benchmark", "extreme"), task_recipes=CPU_TASK_RECIPES,
                     note="the default: the paper's two tables on a 2-core CPU (docs/results.md states its time)"),
     # The second CPU budget of issue #13: the coarse-reference-frame table alone, on small's recipe (same
     # demonstrations and EquiContact training: run both with one --output-dir and medium reuses small's stages).
-    "medium": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=1,
+    "medium": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=2,
+                     eval_async_envs=False,
                      reference_noise=False, tables=("coarse",), task_recipes=CPU_TASK_RECIPES,
                      note="the coarse-reference-frame table (issue #13) on small's recipe; docs/results.md states its time"),
     "full": Budget(100, 30000, 16, 20, 128, "arm", PAPER_MODEL, force_episodes=5, eval_batch_size=10,

@@ -442,6 +442,7 @@ def eval_cmd(plan: Plan, row: Row, ckpt: Path, eval_dir: Path) -> list[str]:
             *([f"--env.reference=diffedf:{edf_dir(plan, DIFFEDF_ROWS[row.key])}"] if row.key in DIFFEDF_ROWS else []),
             f"--eval.n_episodes={plan.eval_episodes}",
             f"--eval.batch_size={min(plan.budget.eval_batch_size, plan.eval_episodes)}",
+            *([] if plan.budget.eval_async_envs else ["--eval.use_async_envs=false"]),
             f"--seed={plan.eval_seed}", f"--output_dir={eval_dir}"]
 
 

@@ -93,6 +93,7 @@ def test_task_recipes_change_only_their_tasks_stages_and_explicit_flags_win(tmp_
             assert "--policy.temporal_ensemble_coeff=0.01" not in cmd, row.id
             assert not any("background" in a for a in cmd), row.id  # evaluations keep the fixed table
             assert ("--env.platform_surface=true" in cmd) == (row.key == "equicontact_wipe"), row.id  # part of the scene
+            assert "--eval.batch_size=2" in cmd and "--eval.use_async_envs=false" in cmd, row.id  # two envs in-process
     (tmp_path / "data").mkdir()
     calls = []
     monkeypatch.setattr(runner, "stage", lambda plan, name, cmd, fn=None: calls.append(cmd))

@@ -246,6 +246,25 @@ def test_lerobot_eval_names_the_env_flag(checkpoint, tmp_path, flags, expected):
     assert expected in proc.stderr, proc.stderr[-3000:]
 
 
+@pytest.mark.skipif(not os.path.exists(LEROBOT_EVAL), reason="lerobot-eval not installed")
+def test_lerobot_eval_runs_two_in_process_envs_on_onnxruntime(checkpoint, tmp_path):
+    """The CPU budgets' evaluation: two envs in one process (``--eval.batch_size=2
+    --eval.use_async_envs=false``) on the onnxruntime backend, two batches of two episodes."""
+    import json
+
+    env = dict(os.environ, HF_HUB_OFFLINE="1", MUJOCO_GL="egl", OMP_NUM_THREADS="1")
+    cmd = [LEROBOT_EVAL, f"--policy.path={checkpoint}", "--policy.device=cpu", "--policy.inference_backend=onnxruntime",
+           "--env.type=equicontact_pih", "--env.embodiment=floating", "--env.image_size=32", "--env.policy_frame=ee",
+           "--env.clip_actions=true", "--env.episode_length=4", "--eval.n_episodes=4", "--eval.batch_size=2", "--eval.use_async_envs=false",
+           "--seed=1000", f"--output_dir={tmp_path / 'eval'}"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
+    metrics = info["per_task"][0]["metrics"]
+    assert len(metrics["successes"]) == len(metrics["sum_rewards"]) == 4
+    assert info["overall"]["n_episodes"] == 4
+
+
 # -- item 9: observations that do not fit the checkpoint ---------------------------------------------
 
 
