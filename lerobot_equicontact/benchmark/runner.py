@@ -127,13 +127,22 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
 
     methods = sorted({r.method for r in plan.rows})
     methods = sorted(set(methods) | set(trained_methods(methods)))
-    worlds = {task: collect(plan, task) for task in sorted({METHODS[m].task for m in methods}, key=list(TASK_DATA).index)}
-    save_timings()
-    targets = {(task, t): view(plan, worlds[task], t, task)
-               for task, t in sorted({(METHODS[m].task, METHODS[m].view) for m in methods}, key=lambda k: (list(TASK_DATA).index(k[0]), k[1]))}
-    views = {m: targets[(METHODS[m].task, METHODS[m].view)] for m in methods}
-    save_timings()
-    ckpts, eval_dirs = train_and_evaluate(plan, methods, views)
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=plan.jobs) as pool:
+        # One collect per task, then Diff-EDF and the wrist localizer, which render their own scenes and
+        # so run beside the demonstrations instead of after them.
+        tasks = sorted({METHODS[m].task for m in methods}, key=list(TASK_DATA).index)
+        plan.commands += [collect_cmd(plan, task) for task in tasks]
+        collects = {task: pool.submit(collect, plan, task) for task in tasks}
+        independent = start_independent(plan, methods, pool)
+        worlds = {task: f.result() for task, f in collects.items()}
+        save_timings()
+        targets = {(task, t): view(plan, worlds[task], t, task)
+                   for task, t in sorted({(METHODS[m].task, METHODS[m].view) for m in methods}, key=lambda k: (list(TASK_DATA).index(k[0]), k[1]))}
+        views = {m: targets[(METHODS[m].task, METHODS[m].view)] for m in methods}
+        save_timings()
+        ckpts, eval_dirs = train_and_evaluate(plan, methods, views, pool, independent)
     plan.commands += [train_cmd(plan, METHODS[m], views[m], plan.out / "train" / m) for m in trained_methods(methods)]
     plan.commands += [train_edf_cmd(plan, kind) for kind in edf_kinds(plan)]
     for m in methods:
@@ -181,31 +190,39 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
 
 # --------------------------------------------------------------------------------------- stages
 
-def train_and_evaluate(plan: Plan, methods: list[str], views: dict[str, Path]) -> tuple[dict[str, Path], list[Path]]:
-    """Train every method and evaluate every row, ``plan.jobs`` subprocesses at a time.
+def start_independent(plan: Plan, methods: list[str], pool) -> dict:
+    """Submit the stages that need no demonstrations: every Diff-EDF estimator of ``plan``'s rows
+    (``{"edf": {kind: future}}``) and, if a method needs it, the wrist localizer (``"localizer"``)."""
+    needs_localizer = any(METHODS[m].localizer_of for m in methods)
+    return {"edf": {kind: pool.submit(train_edf, plan, kind) for kind in edf_kinds(plan)},
+            "localizer": pool.submit(train_localizer, plan) if needs_localizer else None}
 
-    Trainings are queued first; a row's evaluation starts as soon as its method's checkpoint exists
-    (while the other trainings still run), so no core idles waiting for the slowest training.
+
+def train_and_evaluate(plan: Plan, methods: list[str], views: dict[str, Path], pool,
+                       independent: dict) -> tuple[dict[str, Path], list[Path]]:
+    """Train every method and evaluate every row on ``pool`` (``plan.jobs`` subprocesses at a time),
+    beside the stages of ``independent`` (:func:`start_independent`), which were submitted first.
+
+    A row's evaluation starts as soon as its method's checkpoint exists (while the other trainings
+    still run), so no core idles waiting for the slowest training. Every stage is submitted after the
+    stages it waits for, so the pool's first-in-first-out queue cannot deadlock.
     """
-    from concurrent.futures import ThreadPoolExecutor
+    trains = {m: pool.submit(train, plan, METHODS[m], views[m]) for m in trained_methods(methods)}
+    edf, localizer = independent["edf"], independent["localizer"]
+    for m in [m for m in methods if METHODS[m].localizer_of]:  # another method's checkpoint with the localizer attached
+        base = trains[METHODS[m].localizer_of]
+        trains[m] = pool.submit(lambda m=m, base=base: attach(plan, METHODS[m], base.result(), localizer.result()))
 
-    with ThreadPoolExecutor(max_workers=plan.jobs) as pool:
-        trains = {m: pool.submit(train, plan, METHODS[m], views[m]) for m in trained_methods(methods)}
-        edf = {kind: pool.submit(train_edf, plan, kind) for kind in edf_kinds(plan)}
-        needs_localizer = [m for m in methods if METHODS[m].localizer_of]
-        localizer = pool.submit(train_localizer, plan) if needs_localizer else None
-        for m in needs_localizer:  # a checkpoint of another method with the localizer attached: no training
-            base = trains[METHODS[m].localizer_of]
-            trains[m] = pool.submit(lambda m=m, base=base: attach(plan, METHODS[m], base.result(), localizer.result()))
+    def evaluate_row(r: Row) -> Path:
+        if r.key in DIFFEDF_ROWS:
+            edf[DIFFEDF_ROWS[r.key]].result()
+        return evaluate(plan, r, trains[r.method].result())
 
-        def evaluate_row(r: Row) -> Path:
-            if r.key in DIFFEDF_ROWS:
-                edf[DIFFEDF_ROWS[r.key]].result()
-            return evaluate(plan, r, trains[r.method].result())
-
-        evals = [pool.submit(evaluate_row, r) for r in plan.rows]
-        ckpts = {m: f.result() for m, f in trains.items()}
-        eval_dirs = [f.result() for f in evals]
+    evals = [pool.submit(evaluate_row, r) for r in plan.rows]
+    ckpts = {m: f.result() for m, f in trains.items()}
+    eval_dirs = [f.result() for f in evals]
+    for f in [*edf.values(), *([localizer] if localizer else [])]:
+        f.result()  # an estimator no row waited for still has to finish (and raise its error)
     return ckpts, eval_dirs
 
 
@@ -231,20 +248,26 @@ def stage(plan: Plan, name: str, cmd: list[str] | None, fn=None) -> None:
     (plan.out / "timings.json").write_text(json.dumps(plan.timings, indent=2))
 
 
-def collect(plan: Plan, task: str = "insert") -> Path:
-    """The task's world-frame demonstrations on the flat training platform (``collect``)."""
+def collect_cmd(plan: Plan, task: str = "insert") -> list[str]:
     prefix = TASK_DATA[task]
-    world = plan.out / "data" / f"{prefix}_world"
     r = plan.recipe(task)
-    cmd = [bin_path("lerobot-equicontact"), "collect", *([] if task == "insert" else ["--task", task]),
-           "--output-repo-id", f"local/{prefix}_world", "--root", str(world),
+    return [bin_path("lerobot-equicontact"), "collect", *([] if task == "insert" else ["--task", task]),
+           "--output-repo-id", f"local/{prefix}_world", "--root", str(plan.out / "data" / f"{prefix}_world"),
            "--episodes", str(r["episodes"]), "--preset", "flat_in_dist", "--embodiment", plan.budget.embodiment,
            "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed),
            *(["--lighting", r["lighting"]] if r["lighting"] != "world" else []),
            *(["--randomize-background"] if r["randomize_background"] else []),
            *(["--platform-surface"] if r["platform_surface"] else []),
            *(["--task-labels"] if r["aux_line_weight"] > 0 else [])]
-    plan.commands.append(cmd)
+
+
+def collect(plan: Plan, task: str = "insert") -> Path:
+    """The task's world-frame demonstrations on the flat training platform (``collect``); the caller
+    lists its command (:func:`collect_cmd`) in ``plan.commands``, so collects may run in threads."""
+    prefix = TASK_DATA[task]
+    world = plan.out / "data" / f"{prefix}_world"
+    r = plan.recipe(task)
+    cmd = collect_cmd(plan, task)
     labels = ()
     if r["aux_line_weight"] > 0:
         from ..envs.tasks import get_task_class
@@ -362,9 +385,11 @@ def edf_dir(plan: Plan, kind: str = "budget") -> Path:
 
 
 def train_edf_cmd(plan: Plan, kind: str = "budget") -> list[str]:
+    """``--no-eval``: the rows measure the estimator in the loop; its RMSE on its own training scenes
+    (a third of a minute of one core for 100 scenes) is not part of the report."""
     return [bin_path("lerobot-equicontact"), "train-edf", "--output-dir", str(edf_dir(plan, kind)),
             "--num-scenes", str(edf_scenes(plan, kind)), "--steps", str(plan.budget.edf_steps),
-            "--seed", str(plan.seed)]
+            "--seed", str(plan.seed), "--no-eval"]
 
 
 def train_edf(plan: Plan, kind: str = "budget") -> Path:

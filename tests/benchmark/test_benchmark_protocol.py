@@ -315,3 +315,46 @@ def test_a_resumed_run_reuses_a_stage_only_if_its_command_is_the_same(tmp_path, 
     plan.task_recipes = runner.task_recipes(b)
     runner.train(plan, method, tmp_path)
     assert len(calls) == 4
+
+
+def test_diffedf_trains_beside_the_demonstrations_and_collects_run_side_by_side(tmp_path, monkeypatch):
+    """With two jobs, Diff-EDF (which renders its own scenes) starts while the demonstrations are being
+    collected, and the tasks' collects run at the same time; trainings wait for the collect."""
+    import threading
+    import time
+
+    from lerobot_equicontact.benchmark import report, runner
+
+    events, lock = [], threading.Lock()
+
+    def record(name, seconds=0.3):
+        with lock:
+            events.append((name, "start", time.perf_counter()))
+        time.sleep(seconds)
+        with lock:
+            events.append((name, "end", time.perf_counter()))
+
+    def fake_collect(plan, task="insert"):
+        record(f"collect {task}")
+        return tmp_path / "data" / task
+
+    monkeypatch.setattr(runner, "collect", fake_collect)
+    monkeypatch.setattr(runner, "train_edf", lambda plan, kind="budget": record(f"edf {kind}") or tmp_path / "edf")
+    monkeypatch.setattr(runner, "view", lambda plan, world, target, task="insert": world / target)
+    monkeypatch.setattr(runner, "train", lambda plan, method, dataset: record(f"train {method.key}", 0.01) or tmp_path / "ckpt")
+    monkeypatch.setattr(runner, "evaluate", lambda plan, row, ckpt: tmp_path / "eval")
+    monkeypatch.setattr(runner, "read_episodes", lambda d: [])
+    monkeypatch.setattr(report, "write_outputs", lambda *a, **k: "")
+
+    def when(name, what):
+        return next(t for n, w, t in events if n == name and w == what)
+
+    runner.run_benchmark(tmp_path / "out", "small", rows=["equicontact_diffedf:flat_ood"], force_profile=False,
+                         results_dir=tmp_path / "r", jobs=2)
+    assert when("edf budget", "start") < when("collect insert", "end")
+    assert min(when(n, "start") for n, w, _ in events if n.startswith("train ")) >= when("collect insert", "end")
+
+    events.clear()
+    runner.run_benchmark(tmp_path / "out2", "small", tables=["tasks"], force_profile=False,
+                         results_dir=tmp_path / "r2", jobs=2)
+    assert when("collect wipe", "start") < when("collect screw", "end")

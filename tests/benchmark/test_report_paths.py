@@ -4,6 +4,7 @@ import re
 import shlex
 from pathlib import Path
 
+from lerobot_equicontact.benchmark import runner
 from lerobot_equicontact.benchmark.report import portable_command, render
 from lerobot_equicontact.cli import benchmark as bench
 
@@ -27,6 +28,7 @@ def test_report_commands_are_relative_to_the_output_dir(tmp_path):
     for d in ["pih_world", *sorted({f"pih_{m.view}" for m in bench.METHODS.values()})]:
         (out / "data" / d / "meta").mkdir(parents=True)
         (out / "data" / d / "meta" / "info.json").write_text("{}")
+    plan.commands.append(runner.collect_cmd(plan))  # as run_benchmark lists it before the collect runs
     world = bench._collect(plan)
     views = {k: bench._view(plan, world, m.view) for k, m in bench.METHODS.items()}
     plan.commands += [bench._train_cmd(plan, m, views[k], out / "train" / k) for k, m in bench.METHODS.items()]
