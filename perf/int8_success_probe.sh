@@ -12,6 +12,11 @@
 # layers, chunk 30, learning rate 3e-4, backbone 3e-5, two 64x64 cameras: the benchmark's
 # EquiContact peg-in-hole policy), for a success-rate check on a policy that succeeds.
 #
+# LR and LR_BACKBONE override the paper model's learning rates (e.g. from perf/paper_lr_probe.sh);
+# AMP=1 trains under bf16 autocast (LeRobot's --policy.use_amp=true, about half the CPU step here);
+# DATA_ONLY=1 stops after collecting and converting; COEFF sets the evaluation's temporal-ensembling
+# coefficient (the checkpoint's, 0.01, otherwise).
+#
 #   perf/int8_success_probe.sh outputs/int8_probe 2000 1000 onnxruntime onnxruntime_int8
 #   MODEL=small perf/int8_success_probe.sh outputs/int8_probe_small 1000 1000 onnxruntime onnxruntime_int8
 set -euo pipefail
@@ -20,8 +25,9 @@ shift 3
 if [ "${MODEL:-paper}" = small ]; then
   size=64 sizes="--policy.dim_model=128 --policy.dim_feedforward=512 --policy.n_encoder_layers=2 --policy.n_vae_encoder_layers=2 --policy.chunk_size=30 --policy.optimizer_lr=0.0003 --policy.optimizer_lr_backbone=3e-05"
 else
-  size=128 sizes="--policy.dim_model=512 --policy.dim_feedforward=3200 --policy.n_encoder_layers=4 --policy.n_vae_encoder_layers=4 --policy.chunk_size=60 --policy.optimizer_lr=0.0001 --policy.optimizer_lr_backbone=1e-05"
+  size=128 sizes="--policy.dim_model=512 --policy.dim_feedforward=3200 --policy.n_encoder_layers=4 --policy.n_vae_encoder_layers=4 --policy.chunk_size=60 --policy.optimizer_lr=${LR:-0.0001} --policy.optimizer_lr_backbone=${LR_BACKBONE:-1e-05}"
 fi
+[ "${AMP:-0}" = 1 ] && sizes="$sizes --policy.use_amp=true"
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} HF_HUB_OFFLINE=1 MUJOCO_GL=${MUJOCO_GL:-egl}
 mkdir -p "$out/logs"
 cd "$out"
@@ -30,6 +36,7 @@ cd "$out"
   > logs/collect.log 2>&1
 [ -f data/pih_ee/meta/info.json ] || lerobot-equicontact convert --repo-id local/pih_world --root data/pih_world \
   --output-repo-id local/pih_ee --output-root data/pih_ee --target ee > logs/convert.log 2>&1
+[ "${DATA_ONLY:-0}" = 1 ] && exit 0  # the demonstrations only (perf/paper_lr_probe.sh trains on them)
 [ -e train/equicontact/checkpoints/last ] || lerobot-train --policy.type=gcompact --dataset.repo_id=local/pih_ee \
   --dataset.root=data/pih_ee --policy.device=cpu --policy.push_to_hub=false \
   --policy.pretrained_backbone_weights=null --policy.text_encoder=null --policy.reference_noise=false \
@@ -42,6 +49,7 @@ for backend in "$@"; do
     row=eval/$step/$backend
     [ -f "$row/eval_info.json" ] && continue
     lerobot-eval --policy.path="$ckpt/pretrained_model" --policy.device=cpu --policy.inference_backend="$backend" \
+      ${COEFF:+--policy.temporal_ensemble_coeff=$COEFF} \
       --env.type=equicontact_pih --env.preset=flat_ood --env.embodiment=floating --env.image_size="$size" \
       --env.clip_actions=true --env.policy_frame=ee --env.reference=ground_truth \
       --eval.n_episodes=20 --eval.batch_size=1 --seed=1000 --output_dir="$row" > "logs/eval_${step}_$backend.log" 2>&1

@@ -252,13 +252,13 @@ def collect_cmd(plan: Plan, task: str = "insert") -> list[str]:
     prefix = TASK_DATA[task]
     r = plan.recipe(task)
     return [bin_path("lerobot-equicontact"), "collect", *([] if task == "insert" else ["--task", task]),
-           "--output-repo-id", f"local/{prefix}_world", "--root", str(plan.out / "data" / f"{prefix}_world"),
-           "--episodes", str(r["episodes"]), "--preset", "flat_in_dist", "--embodiment", plan.budget.embodiment,
-           "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed),
-           *(["--lighting", r["lighting"]] if r["lighting"] != "world" else []),
-           *(["--randomize-background"] if r["randomize_background"] else []),
-           *(["--platform-surface"] if r["platform_surface"] else []),
-           *(["--task-labels"] if r["aux_line_weight"] > 0 else [])]
+            "--output-repo-id", f"local/{prefix}_world", "--root", str(plan.out / "data" / f"{prefix}_world"),
+            "--episodes", str(r["episodes"]), "--preset", "flat_in_dist", "--embodiment", plan.budget.embodiment,
+            "--image-size", str(plan.budget.image_size), "--seed", str(plan.seed),
+            *(["--lighting", r["lighting"]] if r["lighting"] != "world" else []),
+            *(["--randomize-background"] if r["randomize_background"] else []),
+            *(["--platform-surface"] if r["platform_surface"] else []),
+            *(["--task-labels"] if r["aux_line_weight"] > 0 else [])]
 
 
 def collect(plan: Plan, task: str = "insert") -> Path:
