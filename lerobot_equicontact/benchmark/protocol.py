@@ -107,7 +107,7 @@ BUDGETS: dict[str, Budget] = {
     # Two envs per evaluation (in-process): the policy predicts for both in one call. At batch 1 PyTorch
     # runs 19 of ResNet-18's 20 convolutions on 64x64 images in its slow im2col kernel instead of
     # oneDNN, which made a 300-step ACT episode cost 44 ms per step against 22 ms per env at batch 2
-    # (docs/benchmarks.md, "Two envs per evaluation").
+    # (docs/benchmarks.md, "Two envs per evaluation row").
     "small": Budget(30, 1000, 8, 20, 64, "floating", SMALL_MODEL, force_episodes=2, eval_batch_size=2,
                     eval_async_envs=False,
                     reference_noise=False, tables=("benchmark", "extreme"), task_recipes=CPU_TASK_RECIPES,
