@@ -29,7 +29,7 @@ from pathlib import Path
 from ..datasets import schema
 from ..datasets.completeness import has_episodes
 from ..threads import stage_threads, thread_env
-from .stages import bin_path, format_command, gcompact_backend, read_episodes, run_timed
+from .stages import base_env, bin_path, format_command, gcompact_backend, read_episodes, run_timed
 from .protocol import (BUDGETS, DEFAULT_BUDGET, DIFFEDF_ROWS, FORCE_ROWS, PAPER_EDF_SCENES, METHODS, TASK_DATA,
                        TEMPORAL_ENSEMBLE_COEFF, Budget, Method, Row, select_rows)
 
@@ -62,6 +62,8 @@ class Plan:
     #: the budget's per-task recipe changes less the ones given explicitly (``Budget.task_recipes``)
     task_recipes: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
+    #: a :class:`.preload.Forks` that runs the console-script stages, or None (subprocesses)
+    forks: object = None
     commands: list[list[str]] = field(default_factory=list)  # argv of every stage; the report prints them portably
 
     def recipe(self, task: str) -> dict:
@@ -86,13 +88,14 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
                   rows: list[str] | None = None, tables: list[str] | None = None, results_dir: Path | None = None, report: Path | None = None,
                   device: str = "cpu", seed: int = 0, eval_seed: int = 1000, jobs: int = 2,
                   force_profile: bool = True, force: bool = False, embodiment: str | None = None,
-                  lighting: str | None = None, image_size: int | None = None) -> Path:
+                  lighting: str | None = None, image_size: int | None = None, preload: bool = True) -> Path:
     """Run every stage of the benchmark (resuming from the outputs that exist) and write the report.
 
     ``None`` overrides take the budget's value; ``rows`` are ``key:scenario`` ids (when None: the rows
     of ``tables``, else of the budget's tables; an unknown id is a :class:`~lerobot_equicontact.errors.UserError`). ``results_dir``
-    defaults to :data:`DEFAULT_RESULTS_DIR`, ``report`` to ``<results_dir>/results.md``. Returns the
-    report's path.
+    defaults to :data:`DEFAULT_RESULTS_DIR`, ``report`` to ``<results_dir>/results.md``. ``preload``:
+    run the console-script stages as forks of one process that imported LeRobot once
+    (:mod:`.preload`) instead of as fresh subprocesses. Returns the report's path.
     """
     b = BUDGETS[budget]
     if embodiment is not None and embodiment != b.embodiment:  # e.g. the small recipe's rows on the arm
@@ -121,8 +124,12 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
     timings_path = out / "timings.json"
     plan.timings = json.loads(timings_path.read_text()) if timings_path.exists() else {}
     t0 = time.perf_counter()
+    if preload:
+        plan.forks = start_forks(plan)
 
     def save_timings():
+        if plan.forks is not None and plan.forks.server_cpu_s() is not None:
+            plan.timings["preload (fork server)"] = {"wall_s": 0.0, "cpu_s": round(plan.forks.server_cpu_s(), 1)}
         timings_path.write_text(json.dumps(plan.timings, indent=2))
 
     methods = sorted({r.method for r in plan.rows})
@@ -226,6 +233,20 @@ def train_and_evaluate(plan: Plan, methods: list[str], views: dict[str, Path], p
     return ckpts, eval_dirs
 
 
+def start_forks(plan: Plan):
+    """The fork server of :mod:`.preload`, started now (its imports overlap the first stages), or None
+    where this platform has no ``forkserver``."""
+    import multiprocessing as mp
+
+    if "forkserver" not in mp.get_all_start_methods():
+        return None
+    from .preload import Forks
+
+    forks = Forks({**base_env(), **thread_env(1 if plan.jobs > 1 else stage_threads())})
+    forks.start()
+    return forks
+
+
 def stage(plan: Plan, name: str, cmd: list[str] | None, fn=None) -> None:
     """Run a stage (a subprocess ``cmd`` or an in-process ``fn``), timing wall and CPU seconds.
 
@@ -238,7 +259,7 @@ def stage(plan: Plan, name: str, cmd: list[str] | None, fn=None) -> None:
     if cmd is not None:
         extra = thread_env(1 if plan.jobs > 1 else stage_threads())
         log = plan.log / (name.replace(" ", "_").replace(":", "_") + ".log")
-        _, cpu = run_timed(cmd, log=log, stage=f"benchmark ({name})", extra_env=extra)
+        _, cpu = run_timed(cmd, log=log, stage=f"benchmark ({name})", extra_env=extra, forks=plan.forks)
     else:
         s0 = resource.getrusage(resource.RUSAGE_SELF)
         fn()

@@ -34,15 +34,23 @@ def run(cmd: list[str], log: Path | None = None, stage: str = "demo", extra_env:
     return run_timed(cmd, log=log, stage=stage, extra_env=extra_env)[0]
 
 
-def run_timed(cmd: list[str], log: Path | None = None, stage: str = "demo", extra_env: dict | None = None) -> tuple[float, float]:
+def base_env() -> dict[str, str]:
+    """What every stage runs with, on top of the caller's environment (LeRobot reads these at import)."""
+    return {"HF_HUB_OFFLINE": os.environ.get("HF_HUB_OFFLINE", "1"),
+            "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "WANDB_MODE": "disabled"}
+
+
+def run_timed(cmd: list[str], log: Path | None = None, stage: str = "demo", extra_env: dict | None = None,
+              forks=None) -> tuple[float, float]:
     """:func:`run` returning ``(wall seconds, CPU seconds of the child process tree)``.
 
     The CPU time comes from ``os.wait4`` on the child (user + system of it and its waited-for
-    descendants), so stages running in parallel threads are timed separately.
+    descendants), so stages running in parallel threads are timed separately. ``forks``: a
+    :class:`.preload.Forks`; a console-script command then runs as a fork of its preloaded server
+    (the CPU time measured in the fork), anything else as a subprocess.
     """
     print("\n$ " + format_command(cmd), flush=True)
-    env = {**os.environ, "HF_HUB_OFFLINE": os.environ.get("HF_HUB_OFFLINE", "1"),
-           "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "WANDB_MODE": "disabled", **(extra_env or {})}
+    env = {**os.environ, **base_env(), **(extra_env or {})}
     t = time.perf_counter()
     f = None
     if log is not None:
@@ -51,18 +59,23 @@ def run_timed(cmd: list[str], log: Path | None = None, stage: str = "demo", extr
         f.write("$ " + format_command(cmd) + "\n")
         f.flush()
     try:
-        proc = subprocess.Popen(cmd, env=env, stdout=f, stderr=subprocess.STDOUT if f is not None else None)
-        _, status, usage = os.wait4(proc.pid, 0)
-        proc.returncode = os.waitstatus_to_exitcode(status)
+        if forks is not None and forks.can_run(cmd):
+            f.close() if f is not None else None
+            f = None
+            returncode, cpu = forks.run(cmd, env, log)
+        else:
+            proc = subprocess.Popen(cmd, env=env, stdout=f, stderr=subprocess.STDOUT if f is not None else None)
+            _, status, usage = os.wait4(proc.pid, 0)
+            returncode, cpu = os.waitstatus_to_exitcode(status), usage.ru_utime + usage.ru_stime
     finally:
         if f is not None:
             f.close()
-    if proc.returncode != 0:
+    if returncode != 0:
         where = f" (output in {log})" if log is not None else ""
-        raise SystemExit(f"{stage}: stage failed (exit {proc.returncode}): {' '.join(cmd[:2])} ...{where}")
+        raise SystemExit(f"{stage}: stage failed (exit {returncode}): {' '.join(cmd[:2])} ...{where}")
     dt = time.perf_counter() - t
     print(f"   ({stage}: {dt:.0f} s)", flush=True)
-    return dt, usage.ru_utime + usage.ru_stime
+    return dt, cpu
 
 
 def read_success(eval_dir: Path) -> tuple[int, int]:

@@ -89,6 +89,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="trainings/evaluations run in parallel, one torch thread each (default 2: one per core)")
     p.add_argument("--no-force-profile", action="store_true", help="skip the force-profile rollouts")
     p.add_argument("--force", action="store_true", help="redo stages whose outputs exist")
+    p.add_argument("--no-preload", action="store_true",
+                   help="run every stage as a fresh subprocess (default: LeRobot's and this plugin's commands run as "
+                        "forks of one process that imported LeRobot once, which saves about 7 s of CPU per stage)")
     p.set_defaults(func=run)
 
 
@@ -99,5 +102,6 @@ def run(args: argparse.Namespace) -> int:
         rows=args.rows, tables=args.tables, results_dir=args.results_dir, report=args.report, device=args.device, seed=args.seed,
         eval_seed=args.eval_seed, jobs=args.jobs, force_profile=not args.no_force_profile, force=args.force,
         embodiment=args.embodiment, lighting=args.lighting, image_size=args.image_size,
+        preload=not args.no_preload,
     )
     return 0

@@ -112,6 +112,25 @@ def test_onnxruntime_backend_gives_the_torch_actions_and_follows_the_weights(tmp
     assert torch.allclose(reloaded.predict_action_chunk(obs), expected + 1.0, atol=1e-4)
 
 
+def test_eval_switches_every_submodule_and_skips_only_when_all_are_in_eval_mode():
+    """eval() is called at every select_action: a no-op when nothing is in training mode, the full
+    nn.Module switch otherwise (a submodule put back in training mode, e.g. by a user's loop)."""
+    policy = make_policy()
+    policy.train()
+    assert all(m.training for m in policy.modules())
+    assert policy.eval() is policy and not any(m.training for m in policy.modules())
+    policy.eval()  # nothing to switch
+    assert not any(m.training for m in policy.modules())
+    policy.model.backbone.train()  # one submodule only
+    dropout = next(m for m in policy.modules() if isinstance(m, torch.nn.Dropout))
+    dropout.train()
+    policy.eval()
+    assert not any(m.training for m in policy.modules())
+    # and an eval-mode policy predicts deterministically (dropout off) through select_action
+    obs = observation(batch_size=2, seed=3)
+    assert torch.equal(policy.predict_action_chunk(obs), policy.predict_action_chunk(obs))
+
+
 def test_onnxruntime_backend_first_called_under_bf16_autocast_gives_the_fp32_actions():
     """``lerobot-eval`` runs a ``--policy.use_amp=true`` checkpoint under ``torch.autocast`` (bf16 on a
     CPU): the graph is exported in fp32 all the same (traced there, ONNX Runtime rejected its bf16 casts)."""

@@ -300,6 +300,11 @@ class GCompactPolicy(ACTPolicy):
     def train(self, mode: bool = True):
         if mode:
             self._onnx = None  # the weights may change: re-export at the next prediction
+        elif not any(m.training for m in self.modules()):
+            # LeRobot's select_action calls eval() at every step; nn.Module.train walks every submodule
+            # through Module.__setattr__ even when all are in eval mode already (about 1.4 ms a call at
+            # the CPU budget's sizes, a tenth of an ONNX Runtime step). Nothing to switch: nothing to do.
+            return self
         return super().train(mode)
 
     def load_state_dict(self, *args, **kwargs):
