@@ -60,8 +60,9 @@ def run_timed(cmd: list[str], log: Path | None = None, stage: str = "demo", extr
         f.flush()
     try:
         if forks is not None and forks.can_run(cmd):
-            f.close() if f is not None else None
-            f = None
+            if f is not None:  # the fork appends to the log itself
+                f.close()
+                f = None
             returncode, cpu = forks.run(cmd, env, log)
         else:
             proc = subprocess.Popen(cmd, env=env, stdout=f, stderr=subprocess.STDOUT if f is not None else None)
