@@ -128,8 +128,9 @@ def run_benchmark(output_dir: Path = DEFAULT_OUTPUT_DIR, budget: str = DEFAULT_B
         plan.forks = start_forks(plan)
 
     def save_timings():
-        if plan.forks is not None and plan.forks.server_cpu_s() is not None:
-            plan.timings["preload (fork server)"] = {"wall_s": 0.0, "cpu_s": round(plan.forks.server_cpu_s(), 1)}
+        server_cpu = plan.forks.server_cpu_s() if plan.forks is not None else None
+        if server_cpu is not None:  # its imports overlap the stages: CPU only
+            plan.timings["preload (fork server)"] = {"wall_s": 0.0, "cpu_s": round(server_cpu, 1)}
         timings_path.write_text(json.dumps(plan.timings, indent=2))
 
     methods = sorted({r.method for r in plan.rows})

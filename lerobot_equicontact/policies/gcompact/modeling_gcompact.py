@@ -302,8 +302,8 @@ class GCompactPolicy(ACTPolicy):
             self._onnx = None  # the weights may change: re-export at the next prediction
         elif not any(m.training for m in self.modules()):
             # LeRobot's select_action calls eval() at every step; nn.Module.train walks every submodule
-            # through Module.__setattr__ even when all are in eval mode already (about 1.4 ms a call at
-            # the CPU budget's sizes, a tenth of an ONNX Runtime step). Nothing to switch: nothing to do.
+            # through Module.__setattr__ even when all are in eval mode already (0.37 ms against 0.11 ms
+            # for this check at the CPU budget's sizes, perf/select_action_profile.py).
             return self
         return super().train(mode)
 
