@@ -16,6 +16,7 @@ import argparse
 import platform
 import time
 
+import numpy as np
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
@@ -28,9 +29,13 @@ def flops(fn) -> int:
     return int(counter.get_total_flops())
 
 
-def gemm_throughput(n: int, seconds: float = 3.0) -> float:
-    """fp32 FLOP/s of ``n x n @ n x n`` on the current thread count (best of repeated calls)."""
-    a, b = torch.randn(n, n), torch.randn(n, n)
+def gemm_throughput(n: int, seconds: float = 3.0, library: str = "torch") -> float:
+    """fp32 FLOP/s of ``n x n @ n x n`` on the current thread count (best of repeated calls), in torch
+    (MKL here) or, with ``library="numpy"``, in numpy's OpenBLAS (threads from ``OMP_NUM_THREADS``)."""
+    if library == "numpy":
+        a, b = (np.random.default_rng(0).random((n, n), dtype=np.float32) for _ in range(2))
+    else:
+        a, b = torch.randn(n, n), torch.randn(n, n)
     for _ in range(3):
         a @ b
     best, t_end = float("inf"), time.perf_counter() + seconds

@@ -20,15 +20,14 @@ from __future__ import annotations
 
 import argparse
 import platform
-import statistics
 import time
 
-import numpy as np
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from policy_speed import batch, make_policies, train_step_fn
 from step_flops import gemm_throughput
+from train_profile import median_ms
 
 PARTS = {  # module path inside ``policy.model`` -> label
     "backbone": "vision trunk (both cameras)",
@@ -51,16 +50,6 @@ def step_flops(policy, data) -> dict[str, int]:
         out[part] = int(sum(per_module.get(prefix + part, {}).values()))
     policy.zero_grad(set_to_none=True)
     return out
-
-
-def median_s(fn, n: int) -> float:
-    fn()
-    times = []
-    for _ in range(n):
-        t = time.process_time()
-        fn()
-        times.append(time.process_time() - t)
-    return statistics.median(times)
 
 
 def last_layer_probe(policy, data, n: int) -> dict[str, float]:
@@ -95,24 +84,10 @@ def last_layer_probe(policy, data, n: int) -> dict[str, float]:
         with FlopCounterMode(display=False) as counter:
             fwd_bwd()
         out[name + " flops"] = counter.get_total_flops()
-        out[name + " s"] = median_s(fwd_bwd, n)
+        out[name + " s"] = median_ms(fwd_bwd, n, clock=time.process_time) / 1e3
     layer.zero_grad(set_to_none=True)
     layer.train()
     return out
-
-
-def openblas_throughput(n: int, seconds: float = 3.0) -> float:
-    """fp32 FLOP/s of ``n x n @ n x n`` in numpy's OpenBLAS (best of repeated calls; its thread count
-    comes from ``OPENBLAS_NUM_THREADS``/``OMP_NUM_THREADS``)."""
-    a, b = np.random.rand(n, n).astype(np.float32), np.random.rand(n, n).astype(np.float32)
-    for _ in range(3):
-        a @ b
-    best, t_end = float("inf"), time.perf_counter() + seconds
-    while time.perf_counter() < t_end:
-        t = time.perf_counter()
-        a @ b
-        best = min(best, time.perf_counter() - t)
-    return 2.0 * n**3 / best
 
 
 def main() -> None:
@@ -129,9 +104,9 @@ def main() -> None:
         policy.train()
         flops[name] = step_flops(policy, data)
         optimizer = policy.config.get_optimizer_preset().build(policy.get_optim_params())
-        seconds[name] = median_s(train_step_fn(policy, optimizer, data), args.steps)
+        seconds[name] = median_ms(train_step_fn(policy, optimizer, data), args.steps, clock=time.process_time) / 1e3
     probe = last_layer_probe(gc, data, 5)
-    torch_rate, openblas_rate = gemm_throughput(args.gemm), openblas_throughput(args.gemm)
+    torch_rate, openblas_rate = gemm_throughput(args.gemm), gemm_throughput(args.gemm, library="numpy")
     peak = max(torch_rate, openblas_rate)
 
     print(f"machine: {platform.processor() or platform.machine()}, torch {torch.__version__}, 1 thread, "

@@ -22,13 +22,14 @@ from policy_speed import CAMS, batch, make_policies  # noqa: E402
 from lerobot.policies.act.configuration_act import ACTConfig  # noqa: E402
 
 
-def median_ms(fn, n: int = 3) -> float:
+def median_ms(fn, n: int = 3, clock=time.perf_counter) -> float:
+    """Median of ``n`` calls after a warm-up, in ms of ``clock`` (``time.process_time``: CPU time)."""
     fn()
     times = []
     for _ in range(n):
-        t = time.perf_counter()
+        t = clock()
         fn()
-        times.append(time.perf_counter() - t)
+        times.append(clock() - t)
     return statistics.median(times) * 1e3
 
 
