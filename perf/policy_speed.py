@@ -10,8 +10,9 @@ hashed fallback is used here, which costs the same as a cache hit on CLIP embedd
 Measured, each as the median over the timed repetitions, policies interleaved to share load drift:
 
 * training step: forward + backward + optimizer step (``policy.train()``), batch 8, each policy with
-  the optimizer its config presets (ACT: ``adamw``; G-CompACT: ``adamw_fused``), and the ablation
-  "G-CompACT on ACT's paths" (per-camera trunk calls, ``adamw``) to show what the two speed paths give;
+  the optimizer its config presets (ACT: ``adamw``; G-CompACT: ``adamw_fused``), and two ablations:
+  G-CompACT with ``onednn_matmuls=false`` (PyTorch's MKL products), and "G-CompACT on ACT's paths"
+  (per-camera trunk calls, ``adamw``, PyTorch's products) to show what the three speed paths give;
 * ACT chunk prediction: ``predict_action_chunk`` at batch 1 (ACT's default chunked execution);
 * G-CompACT closed-loop step: ``select_action`` with temporal ensembling (a prediction every step),
   batch 1, under ``torch.inference_mode`` — plain, with the inference-only speed-ups of
@@ -55,14 +56,16 @@ def features(image_size: int) -> tuple[dict, dict]:
     return inputs, {schema.ACTION: PolicyFeature(FeatureType.ACTION, (12,))}
 
 
-def make_policies(image_size: int, chunk: int, **sizes) -> tuple[ACTPolicy, GCompactPolicy]:
+def make_policies(image_size: int, chunk: int, gcompact_options: dict | None = None,
+                  **sizes) -> tuple[ACTPolicy, GCompactPolicy]:
+    """ACT and G-CompACT with the same shapes (``gcompact_options``: G-CompACT config overrides)."""
     inputs, outputs = features(image_size)
     common = dict(input_features=inputs, output_features=outputs, device="cpu", pretrained_backbone_weights=None,
                   chunk_size=chunk, **sizes)
     torch.manual_seed(0)
     act = ACTPolicy(ACTConfig(n_action_steps=chunk, **common))
     gc = GCompactPolicy(GCompactConfig(text_encoder=None, reference_noise=False, n_action_steps=1,
-                                       temporal_ensemble_coeff=0.01, **common))
+                                       temporal_ensemble_coeff=0.01, **common, **(gcompact_options or {})))
     return act, gc
 
 
@@ -116,10 +119,12 @@ def main() -> None:
     sizes = dict(dim_model=args.dim_model, dim_feedforward=args.dim_feedforward, n_encoder_layers=args.n_encoder_layers)
 
     act, gc = make_policies(args.image_size, args.chunk, **sizes)
-    gc_act_paths = make_policies(args.image_size, args.chunk, **sizes)[1]
+    gc_act_paths = make_policies(args.image_size, args.chunk, dict(onednn_matmuls=False), **sizes)[1]
     gc_act_paths.model.batch_cameras = False
+    gc_torch_matmuls = make_policies(args.image_size, args.chunk, dict(onednn_matmuls=False), **sizes)[1]
     train_data = batch(args.batch_size, args.image_size, args.chunk, with_action=True)
-    policies = {"act": act, "gcompact": gc, "gcompact on ACT's paths": gc_act_paths}
+    policies = {"act": act, "gcompact": gc, "gcompact on ACT's paths": gc_act_paths,
+                "gcompact, torch matmuls": gc_torch_matmuls}
     if args.amp:  # separate copies: the timed steps change the weights
         policies["act (amp)"], policies["gcompact (amp)"] = make_policies(args.image_size, args.chunk, **sizes)
     steps = {}
@@ -204,7 +209,9 @@ def main() -> None:
         print(f"| {label} | " + " | ".join(cells) + " |")
 
     row(f"training step (batch {args.batch_size})", "act", "gcompact")
-    row(f"training step, G-CompACT on ACT's paths (per-camera trunk, adamw)", "act", "gcompact on ACT's paths")
+    row("training step, G-CompACT without oneDNN matmuls (onednn_matmuls=false)", "act", "gcompact, torch matmuls")
+    row("training step, G-CompACT on ACT's paths (per-camera trunk, adamw, torch matmuls)", "act",
+        "gcompact on ACT's paths")
     if args.amp:
         row("training step, both under bf16 autocast (use_amp)", "act (amp)", "gcompact (amp)")
         row("training step, G-CompACT under bf16 autocast vs ACT in fp32", "act", "gcompact (amp)")
@@ -215,9 +222,9 @@ def main() -> None:
     row("G-CompACT step, inference_backend=onnxruntime_int8", "act chunk", "gcompact step (onnxruntime_int8)")
     row("of which: ResNet-18 trunk on the 2 cameras (plain fp32)", None, "trunk, 2 cameras")
     if not args.skip_train:
-        ratio = {k: wall["act"] / wall[k] for k in ("gcompact", "gcompact on ACT's paths")}
-        print(f"\ntraining samples/s vs ACT (wall): G-CompACT {ratio['gcompact']:.2f}x, on ACT's paths "
-              f"{ratio["gcompact on ACT's paths"]:.2f}x")
+        ratio = {k: wall["act"] / wall[k] for k in ("gcompact", "gcompact, torch matmuls", "gcompact on ACT's paths")}
+        print(f"\ntraining samples/s vs ACT (wall): G-CompACT {ratio['gcompact']:.2f}x, without oneDNN matmuls "
+              f"{ratio['gcompact, torch matmuls']:.2f}x, on ACT's paths {ratio["gcompact on ACT's paths"]:.2f}x")
         if args.amp:
             print(f"under bf16 autocast: G-CompACT {wall['act (amp)'] / wall['gcompact (amp)']:.2f}x ACT's (amp), "
                   f"{wall['act'] / wall['gcompact (amp)']:.2f}x ACT's in fp32; ACT amp / fp32 "

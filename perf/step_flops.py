@@ -1,6 +1,7 @@
 """Lower bound on the closed-loop step at the paper's sizes: the floating-point work of one G-CompACT
 prediction and of one ACT chunk prediction (``torch.utils.flop_counter``), against the fp32 matrix-multiply
-throughput that one core of this machine reaches (a single-threaded SGEMM loop).
+throughput that one core of this machine reaches (a single-threaded SGEMM loop; the best of torch's
+MKL, numpy's OpenBLAS and oneDNN: on AMD CPUs MKL takes a slower path).
 
     OMP_NUM_THREADS=1 .venv/bin/python perf/step_flops.py [--image-size 128] [--gemm 1024]
 
@@ -29,19 +30,28 @@ def flops(fn) -> int:
     return int(counter.get_total_flops())
 
 
+GEMM_LIBRARIES = ("torch", "numpy", "onednn")
+
+
 def gemm_throughput(n: int, seconds: float = 3.0, library: str = "torch") -> float:
-    """fp32 FLOP/s of ``n x n @ n x n`` on the current thread count (best of repeated calls), in torch
-    (MKL here) or, with ``library="numpy"``, in numpy's OpenBLAS (threads from ``OMP_NUM_THREADS``)."""
+    """fp32 FLOP/s of ``n x n @ n x n`` on the current thread count (best of repeated calls): torch's
+    ``@`` (MKL in PyTorch's wheels), numpy's ``@`` (OpenBLAS; threads from ``OMP_NUM_THREADS``), or
+    oneDNN through PyTorch (``torch.ops.mkldnn._linear_pointwise``, what ``onednn_matmuls`` trains with)."""
     if library == "numpy":
         a, b = (np.random.default_rng(0).random((n, n), dtype=np.float32) for _ in range(2))
+        product = lambda: a @ b  # noqa: E731
+    elif library == "onednn":
+        a, b = torch.randn(n, n), torch.randn(n, n)
+        product = lambda: torch.ops.mkldnn._linear_pointwise(a, b, None, "none", [], "")  # noqa: E731
     else:
         a, b = torch.randn(n, n), torch.randn(n, n)
+        product = lambda: a @ b  # noqa: E731
     for _ in range(3):
-        a @ b
+        product()
     best, t_end = float("inf"), time.perf_counter() + seconds
     while time.perf_counter() < t_end:
         t = time.perf_counter()
-        a @ b
+        product()
         best = min(best, time.perf_counter() - t)
     return 2.0 * n**3 / best
 
@@ -65,15 +75,17 @@ def main() -> None:
         trunk = gc.model.backbone.trunk
         imgs = torch.cat([obs[k] for k in obs if k.startswith("observation.images")])
         f_trunk = flops(lambda: trunk(imgs))
-    peak = gemm_throughput(args.gemm)
+    rates = {lib: gemm_throughput(args.gemm, library=lib) for lib in GEMM_LIBRARIES}
+    peak = max(rates.values())
     print(f"machine: {platform.processor() or platform.machine()}, torch {torch.__version__}, 1 thread")
-    print("| network | GFLOP per prediction | fp32 floor at this core's SGEMM rate (ms) |")
+    print("| network | GFLOP per prediction | fp32 floor at this core's best SGEMM rate (ms) |")
     print("|---|---:|---:|")
     for name, f in (("ACT chunk prediction", f_act), ("G-CompACT closed-loop step", f_gc),
                     ("  of which the ResNet-18 trunk on both cameras", f_trunk)):
         print(f"| {name} | {f / 1e9:.2f} | {1000 * f / peak:.1f} |")
-    print(f"\nsingle-thread SGEMM {args.gemm}x{args.gemm}: {peak / 1e9:.1f} GFLOP/s; "
-          f"33 ms would need {f_gc / 0.033 / 1e9:.1f} GFLOP/s ({f_gc / 0.033 / peak:.2f}x this core's SGEMM rate)")
+    print(f"\nsingle-thread SGEMM {args.gemm}x{args.gemm}, GFLOP/s: "
+          + ", ".join(f"{lib} {r / 1e9:.1f}" for lib, r in rates.items())
+          + f"; 33 ms would need {f_gc / 0.033 / 1e9:.1f} GFLOP/s ({f_gc / 0.033 / peak:.2f}x the best of them)")
 
 
 if __name__ == "__main__":

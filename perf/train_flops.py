@@ -1,19 +1,21 @@
-"""Lower bound on a training step at the paper's sizes: the floating-point work of one forward +
-backward of ACT and of G-CompACT (``torch.utils.flop_counter``, per part), the measured step times, and
-the fp32 matrix-multiply rate of one core (the better of torch's MKL and numpy's OpenBLAS), all in one run.
+"""The work of a training step at the paper's sizes against the rates it runs at: the floating-point
+work of one forward + backward of ACT and of G-CompACT (``torch.utils.flop_counter``, per part), the
+measured step times, and the fp32 matrix-multiply rate of one core in torch (MKL), numpy (OpenBLAS)
+and oneDNN, all in one run.
 
     OMP_NUM_THREADS=1 .venv/bin/python perf/train_flops.py [--steps 3] [--gemm 1024]
 
 Shapes as ``perf/policy_speed.py`` (batch 8, two 128x128 cameras, 12-d state and action, chunk 60,
 dim 512, FFN 3200, 4 encoder layers, 4 CVAE encoder layers, 1 decoder layer, ResNet-18). Each policy
-trains with its config's optimizer preset (ACT: ``adamw``; G-CompACT: ``adamw_fused``).
+trains with its config's optimizer preset (ACT: ``adamw``; G-CompACT: ``adamw_fused``); G-CompACT runs
+twice, with its default ``onednn_matmuls`` and with ``onednn_matmuls=false`` (PyTorch's products).
 
 Issue #17 asks for 1.5x ACT's training samples/s on the same data and shapes. The script prints what
 that needs: G-CompACT's work divided by two thirds of ACT's measured step, against the rate ACT reaches
 and the core's best SGEMM rate. It also measures the one piece of a step's work that no output uses:
 ACT reads only the class token of its CVAE encoder, so the last CVAE layer's other 61 rows (their
 FFN, output projection and queries) could be skipped exactly. The probe times that layer both ways,
-forward + backward; it is the largest exact cut left in a step. Run it on an otherwise idle core.
+forward + backward, in PyTorch's kernels. Run the script on an otherwise idle core.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from policy_speed import batch, make_policies, train_step_fn
-from step_flops import gemm_throughput
+from step_flops import GEMM_LIBRARIES, gemm_throughput
 from train_profile import median_ms
 
 PARTS = {  # module path inside ``policy.model`` -> label
@@ -98,17 +100,19 @@ def main() -> None:
     torch.set_num_threads(1)
     size, chunk = 128, 60
     act, gc = make_policies(size, chunk)
+    gc_torch = make_policies(size, chunk, dict(onednn_matmuls=False))[1]
     data = batch(8, size, chunk, with_action=True)
     flops, seconds = {}, {}
-    for name, policy in (("ACT", act), ("G-CompACT", gc)):
+    for name, policy in (("ACT", act), ("G-CompACT, onednn_matmuls=false", gc_torch), ("G-CompACT", gc)):
         policy.train()
-        flops[name] = step_flops(policy, data)
+        # FlopCounterMode does not see oneDNN's operator: the default G-CompACT does the same
+        # products as with onednn_matmuls=false, so it is given that count.
+        flops[name] = flops["G-CompACT, onednn_matmuls=false"] if name == "G-CompACT" else step_flops(policy, data)
         optimizer = policy.config.get_optimizer_preset().build(policy.get_optim_params())
         seconds[name] = median_ms(train_step_fn(policy, optimizer, data), args.steps, clock=time.process_time) / 1e3
-    probe = last_layer_probe(gc, data, 5)
-    torch_rate, openblas_rate = gemm_throughput(args.gemm), gemm_throughput(args.gemm, library="numpy")
-    peak = max(torch_rate, openblas_rate)
-
+    probe = last_layer_probe(gc_torch, data, 5)
+    rates = {lib: gemm_throughput(args.gemm, library=lib) for lib in GEMM_LIBRARIES}
+    peak = max(rates.values())
     print(f"machine: {platform.processor() or platform.machine()}, torch {torch.__version__}, 1 thread, "
           f"batch 8, two {size}x{size} cameras, chunk {chunk}\n")
     # Per part for G-CompACT only: ACT calls its trunk once per camera, and FlopCounterMode then
@@ -117,15 +121,17 @@ def main() -> None:
     for part, label in PARTS.items():
         print(f"| {label} | {flops['G-CompACT'][part] / 1e9:.1f} |")
     print(f"| **total** (ACT: {flops['ACT']['total'] / 1e9:.1f}) | **{flops['G-CompACT']['total'] / 1e9:.1f}** |\n")
+    print("(counted with onednn_matmuls=false; the default does the same products through oneDNN)\n")
     print("| policy | training step CPU (median) | GFLOP/s reached | of the SGEMM rate |\n|---|---:|---:|---:|")
     for name in flops:
         rate = flops[name]["total"] / seconds[name]
         print(f"| {name} | {1000 * seconds[name]:.0f} ms | {rate / 1e9:.1f} | {rate / peak:.0%} |")
     target = seconds["ACT"] / 1.5
     need = flops["G-CompACT"]["total"] / target
-    print(f"\nsingle-thread SGEMM {args.gemm}x{args.gemm}: torch (MKL) {torch_rate / 1e9:.1f} GFLOP/s, "
-          f"numpy (OpenBLAS) {openblas_rate / 1e9:.1f} GFLOP/s; the better one is 'the SGEMM rate' below")
-    print(f"G-CompACT / ACT samples/s: {seconds['ACT'] / seconds['G-CompACT']:.2f}x")
+    print("\nsingle-thread SGEMM " + f"{args.gemm}x{args.gemm}, GFLOP/s: "
+          + ", ".join(f"{lib} {r / 1e9:.1f}" for lib, r in rates.items()) + "; 'the SGEMM rate' is the best of them")
+    print(f"G-CompACT / ACT samples/s: {seconds['ACT'] / seconds['G-CompACT']:.2f}x "
+          f"(onednn_matmuls=false: {seconds['ACT'] / seconds['G-CompACT, onednn_matmuls=false']:.2f}x)")
     print(f"1.5x ACT needs a G-CompACT step <= {1000 * target:.0f} ms: {need / 1e9:.1f} GFLOP/s, "
           f"{need / (flops['ACT']['total'] / seconds['ACT']):.2f}x the rate ACT reaches, "
           f"{need / peak:.2f}x this core's SGEMM rate")
@@ -134,7 +140,8 @@ def main() -> None:
     print(f"\nexact cut left: the last CVAE layer for the class row only (max difference "
           f"{probe['max difference']:.1e}): {1000 * probe['all rows s']:.0f} -> {1000 * probe['class row s']:.0f} ms, "
           f"{saved_f / 1e9:.1f} GFLOP saved ({saved_f / flops['G-CompACT']['total']:.1%} of the step's work); "
-          f"with it G-CompACT would reach {seconds['ACT'] / (seconds['G-CompACT'] - saved_s):.2f}x ACT")
+          f"with it G-CompACT with PyTorch's products would reach "
+          f"{seconds['ACT'] / (seconds['G-CompACT, onednn_matmuls=false'] - saved_s):.2f}x ACT")
 
 
 if __name__ == "__main__":

@@ -142,6 +142,10 @@ class GCompactConfig(ACTConfig):
             Resuming (``--resume=true``) continues from the saved, averaged weights with a new average.
         optimizer_fused: train with PyTorch's fused AdamW kernel (optimizer type ``adamw_fused``, the
             same update as ACT's ``adamw``; 6x cheaper optimizer steps on CPU). ``false``: ACT's ``adamw``.
+        onednn_matmuls: in training, run the linear layers and attention projections through oneDNN
+            on CPU (``policies/gcompact/matmul.py``: the same products up to float rounding, about 2x
+            PyTorch's MKL path on AMD CPUs). Eval mode, ONNX export, autocast and GPUs are unaffected.
+            ``false``: PyTorch's ``nn.Linear`` and ``nn.MultiheadAttention`` as ACT runs them.
         inference_backend: what runs the network in ``predict_action_chunk`` / ``select_action`` at
             deployment. "torch" (default): PyTorch. "onnxruntime": the eval-mode network (prompt
             embedding and FiLM folded in) is exported once to ONNX and run by ONNX Runtime on CPU
@@ -193,8 +197,9 @@ class GCompactConfig(ACTConfig):
     wrist_localizer: str | None = None
     # Exponential moving average of the weights, saved in the checkpoints (0: off).
     ema_decay: float = 0.0
-    # Speed: the optimizer kernel at training, the runtime at inference (both exact up to rounding).
+    # Speed: the optimizer and matmul kernels at training, the runtime at inference (exact up to rounding).
     optimizer_fused: bool = True
+    onednn_matmuls: bool = True
     inference_backend: str = "torch"
     # Deprecated name of ``task`` ("place" = "insert", "pick"); read from older checkpoints too.
     variant: str | None = None

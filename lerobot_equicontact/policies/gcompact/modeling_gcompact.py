@@ -50,6 +50,7 @@ from lerobot_equicontact.processors.steps import AUX_LINE_TARGET, AUX_REFERENCE_
 from .configuration_gcompact import ONNX_BACKENDS, GCompactConfig
 from .ema import WeightAverage
 from .localization import AuxReferenceHead, aux_line_loss, aux_reference_loss
+from .matmul import use_onednn_matmuls
 from .processor_gcompact import policy_input_shapes
 from .text import TaskTextEmbedder
 from .refiner import new_episode
@@ -99,6 +100,8 @@ class GCompact(ACT):
             self.aux_line_head = AuxReferenceHead(config.dim_model, len(config.cameras), line.shape[0] // 2 * 3)
         if self.aux_reference_head is not None or self.aux_line_head is not None:
             self.encoder_img_feat_input_proj.register_forward_hook(self._record_image_features)
+        if config.onednn_matmuls:  # training-mode products through oneDNN; parameters untouched
+            use_onednn_matmuls(self)
 
     def _record_image_features(self, module, inputs, output) -> None:
         if self._image_features is not None:
