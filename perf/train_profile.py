@@ -1,6 +1,6 @@
 """Where a G-CompACT training step goes: forward, backward, the trunk's share, the optimizer.
 
-    OMP_NUM_THREADS=1 python perf/train_profile.py [--threads 1] [--paper | --cpu-budget]
+    OMP_NUM_THREADS=1 python perf/train_profile.py [--threads 1] [--cpu-budget] [--ops 12]
 
 Synthetic batch of 8 (``perf/policy_speed.py``'s shapes), medians of 3 after a warm-up. The
 optimizer rows step the same gradients with ACT's ``adamw`` (PyTorch's per-tensor loop on CPU) and
@@ -18,7 +18,7 @@ import time
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from policy_speed import CAMS, batch, make_policies  # noqa: E402
+from policy_speed import CAMS, batch, make_policies, train_step_fn  # noqa: E402
 from lerobot.policies.act.configuration_act import ACTConfig  # noqa: E402
 
 
@@ -37,6 +37,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--cpu-budget", action="store_true", help="the demo's sizes instead of the paper's")
+    ap.add_argument("--ops", type=int, default=0, metavar="N",
+                    help="also print the N operators with the most self CPU time in one training step (torch.profiler)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     if args.cpu_budget:
@@ -64,6 +66,17 @@ def main() -> None:
     print("| part | ms |\n|---|---:|")
     for label, ms in rows.items():
         print(f"| {label} | {ms:.0f} |")
+    if args.ops:
+        from torch.profiler import ProfilerActivity, profile
+
+        optimizer = policy.config.get_optimizer_preset().build(policy.get_optim_params())
+        step = train_step_fn(policy, optimizer, data)
+        step()
+        with profile(activities=[ProfilerActivity.CPU]) as prof:
+            step()
+        print("\n| operator (one training step, G-CompACT's optimizer) | self CPU ms | calls |\n|---|---:|---:|")
+        for ev in sorted(prof.key_averages(), key=lambda e: e.self_cpu_time_total, reverse=True)[:args.ops]:
+            print(f"| {ev.key} | {ev.self_cpu_time_total / 1e3:.0f} | {ev.count} |")
 
 
 if __name__ == "__main__":
