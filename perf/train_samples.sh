@@ -6,14 +6,16 @@
 # the end-effector frame for G-CompACT and to the world pose for ACT (the benchmark's views: the same
 # frames, 12-d G-CompACT state against ACT's 9-d world pose). Each policy trains STEPS steps (default
 # 40) at batch 8 with its own optimizer preset, alternating ACT, G-CompACT, ACT, G-CompACT, with one
-# torch thread and one data-loader worker (the second core decodes the videos). Prints each run's
+# torch thread and WORKERS data-loader workers (default 0, as the demo and the benchmark train: the
+# videos are decoded in the training process; 1: a worker decodes them beside it). Prints each run's
 # wall time and LeRobot's last logged `updt_s` and `data_s` (means over the log interval), and
 # samples/s = batch / (updt_s + data_s).
 #
 #   OMP_NUM_THREADS=1 perf/train_samples.sh outputs/train_samples
+#   WORKERS=1 OMP_NUM_THREADS=1 perf/train_samples.sh outputs/train_samples
 set -euo pipefail
 out=$1
-episodes=${EPISODES:-5} steps=${STEPS:-40}
+episodes=${EPISODES:-5} steps=${STEPS:-40} workers=${WORKERS:-0}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} HF_HUB_OFFLINE=1 MUJOCO_GL=${MUJOCO_GL:-egl}
 mkdir -p "$out/logs"
 cd "$out"
@@ -26,7 +28,7 @@ for target in ee world_pose; do
     --target "$target" > "logs/convert_$target.log" 2>&1
 done
 sizes="--policy.dim_model=512 --policy.dim_feedforward=3200 --policy.n_encoder_layers=4 --policy.n_vae_encoder_layers=4 --policy.n_decoder_layers=1 --policy.chunk_size=60 --policy.n_action_steps=1"
-common="--policy.device=cpu --policy.push_to_hub=false --policy.pretrained_backbone_weights=null $sizes --steps=$steps --batch_size=8 --num_workers=1 --save_freq=100000 --log_freq=$((steps / 2)) --seed=0 --wandb.enable=false"
+common="--policy.device=cpu --policy.push_to_hub=false --policy.pretrained_backbone_weights=null $sizes --steps=$steps --batch_size=8 --num_workers=$workers --save_freq=100000 --log_freq=$((steps / 2)) --seed=0 --wandb.enable=false"
 for round in 1 2; do
   for policy in act gcompact; do
     if [ "$policy" = act ]; then data=world_pose extra=""; else data=ee extra="--policy.text_encoder=null --policy.reference_noise=false"; fi
