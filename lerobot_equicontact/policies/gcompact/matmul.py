@@ -1,8 +1,8 @@
 """oneDNN matrix multiplies for G-CompACT's training step on CPU (option ``onednn_matmuls``).
 
 PyTorch runs a float32 ``nn.Linear`` on CPU through MKL's SGEMM. On the AMD EPYC VMs this project
-is measured on, MKL reaches 96-108 GFLOP/s on one core; oneDNN, which PyTorch ships and already uses
-for its convolutions, reaches 215-242 GFLOP/s on the same products (``perf/train_flops.py`` times
+is measured on, MKL reached 101.8 GFLOP/s on one core; oneDNN, which PyTorch ships and already uses
+for its convolutions, reached 220.2 GFLOP/s on the same products (``perf/train_flops.py`` times
 torch, numpy's OpenBLAS and oneDNN side by side). Most of
 a training step's work at the paper's sizes is ACT's linear layers: the FFNs and the attention
 projections of the CVAE encoder, the encoder and the decoder (``perf/train_flops.py``).
